@@ -81,6 +81,36 @@ def test_cooperative_eq_m6_for_small_settling_velocity(grid):
     assert r[d.v_s <= 100.5].between(0.8, 1.25).all()
 
 
+def test_cooperative_eq_m5_where_transport_starts_from_zero(grid):
+    """Where Eq. M5 holds over the whole tau range: v_s >= 10^2.5, the no-jump regime (Q -> 0 at tau_c = tau_t),
+    measured 0.830-1.203. Its failures sit at v_s <= 10^2, where Q jumps at tau_c."""
+    r, d = _ratio(grid, "cooperative", "saturated", 13.0, 2 / 3)
+    assert r[d.v_s > 300].between(0.8, 1.25).all()
+
+
+def test_cooperative_threshold_is_the_static_one_only_without_jump(grid):
+    """'tau_t is not affected by this upgrade' holds exactly where Q starts from zero (tau_g(0) = 0 there, so
+    N_e = N_e_stat): cooperative tau_c = static tau_c for v_s >= 10^2.5. With a jump (v_s <= 10^2) the cooperative
+    fold comes earlier (measured ratio 0.57-0.98 at v_s = 10^1.5, 0.86-1.00 at 10^2): V = Q/(tau - tau_t) with the
+    static tau_t then counts a cooperative jump in Q over a small tau - tau_t."""
+    tc = grid.groupby(["splash", "v_s", "s"]).tau_c.first().unstack(0)
+    ratio = tc.cooperative / tc.static
+    vs = ratio.index.get_level_values("v_s")
+    assert np.allclose(ratio[vs > 300], 1.0, rtol=1e-9, atol=0)
+    assert (ratio[vs < 300] < 1.0).all() and ratio[vs < 50].min() < 0.7
+
+
+def test_undersaturated_speed_does_not_follow_u_star(grid):
+    """Why Eq. M6 fails at large v_s: the undersaturated salton impacts just above the ejection limit 40
+    (Eq. S19a), so its hop, and with it V = Q/(tau - tau_t), hardly changes with the wind. Static splash (X = 1,
+    the large-s limit of the cooperative model): measured V = 43.2-47.6 over the whole grid while u* = 7.4-131;
+    V/(19 u*^(1/3)) can stay within 0.8-1.25 only over a u* range below (1.25/0.8)^3 = 3.8."""
+    d = grid[(grid.splash == "static") & (grid.state == "undersaturated") & grid.converged]
+    assert d.v_down_s.between(40.117, 65.0).all()
+    assert d.V.max() / d.V.min() < 1.12
+    assert d.u_star.max() / d.u_star.min() > 3 * (1.25 / 0.8) ** 3
+
+
 def test_numerical_stability_far_outside_the_grid():
     """s from 10 to 1e9, v_s from 10 to 10^3.5: no NaN without a failure status, every failure says why."""
     df = sweep(v_s=10 ** np.arange(1.0, 3.51, 0.5), s=[10.0, 1e3, 1e5, 1e7, 1e9], n_tau=3, tau_max_factor=5,
