@@ -57,10 +57,13 @@ def drag_force(u_r: np.ndarray, diameter: np.ndarray, s: float, nu: float,
     3 pi (nu/s) d u_r (Re_c = 24) or its Re_c/24 multiple, finite at u_r = 0. `speed`: |u_r| if already known."""
     if speed is None:
         speed = np.sqrt(np.einsum("ij,ij->i", u_r, u_r))
-    re = speed * diameter / nu
     re_c, cd_inf, m = law
     # C_d |u_r| written so that u_r = 0 gives the finite viscous limit: (Re_c nu/d)^(1/m) + (C_d_inf |u_r|)^(1/m)
-    cd_speed = (np.power(re_c * nu / diameter, 1.0 / m) + np.power(cd_inf * speed, 1.0 / m)) ** m  # = C_d(Re) |u_r|
+    if m == 2.0:  # the default law: square roots and a square, ~3x cheaper than float powers (called every step)
+        cd_speed = np.sqrt(re_c * nu / diameter) + math.sqrt(cd_inf) * np.sqrt(speed)
+        cd_speed *= cd_speed
+    else:
+        cd_speed = (np.power(re_c * nu / diameter, 1.0 / m) + np.power(cd_inf * speed, 1.0 / m)) ** m
     return (math.pi / (8.0 * s)) * (diameter**2 * cd_speed)[:, None] * u_r
 
 
@@ -150,50 +153,66 @@ class Coupler:
 
     def wind_at(self, z: np.ndarray) -> np.ndarray:
         """u_x at heights z, linear between the uniform grid's edges (constant beyond its ends)."""
-        q = np.clip(z / self.dz, 0.0, self.edges.size - 1.0)
-        k = np.minimum(q.astype(np.intp), self.edges.size - 2)
-        return self.u[k] + (q - k) * (self.u[k + 1] - self.u[k])
+        k, frac = self._cells(np.asarray(z, dtype=float))
+        return self.u[k] + frac * self._du[k]
+
+    @property
+    def u(self) -> np.ndarray:
+        return self._u
+
+    @u.setter
+    def u(self, value) -> None:  # keep the per-cell increments of the interpolation in step with the profile
+        self._u = np.asarray(value, dtype=float)
+        self._du = np.diff(self._u)
 
     # ---------------------------------------------------------------- callback
     def __call__(self, engine) -> np.ndarray:
-        # views of the engine's arrays, read only (the callback runs every few steps: no copies, one |v|^2)
+        # Views of the engine's arrays, read only. The callback runs every few steps, so it works on all local
+        # grains at once and masks the glued ones (type 2) by multiplication instead of gathering the mobile ones:
+        # fewer passes over memory that the engine's steps have just evicted from the caches.
         x = np.asarray(engine.array("x"), dtype=float)
         v = np.asarray(engine.array("v"), dtype=float)
         radius = np.asarray(engine.array("radius"), dtype=float)
         types = np.asarray(engine.array("type"))
-        forces = np.zeros((x.shape[0], 3))
+        mobile = types == 1
         if self.failure is not None:
-            return forces
+            return np.zeros((x.shape[0], 3))
         v2 = np.einsum("ij,ij->i", v, v)
         self._check(x, v2, engine)
         if self.failure is not None:
-            return forces
-        mobile = types == 1
-        z, vm, d = x[mobile, 2], v[mobile], 2.0 * radius[mobile]
-        u_r = -vm
-        u_r[:, 0] += self.wind_at(z)
-        fd = drag_force(u_r, d, self.s, self.nu, self.law)  # Eq. S1
-        forces[mobile] = fd
-        self._store_density(z, fd[:, 0], x[:, 2], v2)
-        f = np.asarray(engine.array("f"))
-        self.sample.add(Q=float(np.dot(radius[mobile] ** 3, vm[:, 0])) * (4.0 / 3.0 * math.pi) / self.area,  # Eq. S5
-                        moving=float(np.count_nonzero(v2[mobile] > (0.1 * self.u_star) ** 2)),
-                        glued_fx=float(f[types == 2, 0].sum()) / self.area,
-                        drag_fx=float(fd[:, 0].sum()) / self.area,
-                        zmax=float(z.max()) if z.size else 0.0)
+            return np.zeros((x.shape[0], 3))
+        z = x[:, 2]
+        k, frac = self._cells(z)
+        u_r = -v
+        u_r[:, 0] += self.u[k] + frac * self._du[k]  # u_x at the grain centre, linear between grid edges
+        forces = drag_force(u_r, 2.0 * radius, self.s, self.nu, self.law)  # Eq. S1
+        forces *= mobile[:, None]  # glued grains take no drag
+        fx = forces[:, 0]
+        self._store_density(k, fx, z, v2)
+        glued_fx = float(np.dot(engine.array("f")[:, 0], types == 2))  # force the glued layer takes
+        self.sample.add(Q=float(np.dot(radius**3 * mobile, v[:, 0])) * (4.0 / 3.0 * math.pi) / self.area,  # Eq. S5
+                        moving=float(np.count_nonzero((v2 > (0.1 * self.u_star) ** 2) & mobile)),
+                        glued_fx=glued_fx / self.area,
+                        drag_fx=float(fx.sum()) / self.area,
+                        zmax=float(z[mobile].max()) if mobile.any() else 0.0)
         if self.profiles is not None and self.profile_every_calls and engine.step() >= self.profile_start_step \
                 and self.calls % self.profile_every_calls == 0:
-            self.profiles.add_frame(x[:, 2], radius, v)
+            self.profiles.add_frame(z, radius, v)
         self.calls += 1
         if self.calls % self.wind_calls == 0:
-            self.set_bed_surface(x[:, 2], radius)
+            self.set_bed_surface(z, radius)
             self.update_wind()
         return forces
 
-    def _store_density(self, z: np.ndarray, fx: np.ndarray, z_all: np.ndarray, v2_all: np.ndarray) -> None:
-        nb = self.fema.size
-        k = np.clip((z / self.dz).astype(int), 0, nb - 1)
-        dens = np.bincount(k, weights=fx, minlength=nb) / (self.area * self.dz)  # force per unit volume
+    def _cells(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Wind-grid cell k of each height (clipped to the grid) and the fraction (z - z_k)/dz in [0, 1]."""
+        q = np.clip(z * (1.0 / self.dz), 0.0, self.edges.size - 1.0)
+        k = np.minimum(q.astype(np.intp), self.edges.size - 2)
+        return k, q - k
+
+    def _store_density(self, k: np.ndarray, fx: np.ndarray, z_all: np.ndarray, v2_all: np.ndarray) -> None:
+        """Fold this call's streamwise drag, binned by the wind-grid cell k of each grain, into the moving average."""
+        dens = np.bincount(k, weights=fx, minlength=self.fema.size) / (self.area * self.dz)  # force per unit volume
         self.fema += self.weight * (dens - self.fema)
         if self.scene.wind.closure == "fully_rough":
             self.zsema += self.weight * (self.surface_zs(z_all, np.sqrt(v2_all)) - self.zsema)

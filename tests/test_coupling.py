@@ -32,7 +32,7 @@ def test_grain_borne_stress_is_the_drag_above_each_height():
     c.weight = 1.0  # no averaging: the last sample
     z = np.array([12.2, 12.7, 20.1, 30.4])
     fx = np.array([0.01, 0.02, 0.03, 0.04])
-    c._store_density(z, fx, z, np.zeros(4))
+    c._store_density(c._cells(z)[0], fx, z, np.zeros(4))
     tg = c.taug_profile()
     area = sc.domain.Lx * sc.domain.Ly
     for h in (0.0, 12.5, 13.0, 25.0, 40.0):
@@ -101,7 +101,7 @@ def test_moving_average_weights_and_state_round_trip():
     assert c.weight == pytest.approx(w)
     z = np.array([30.2])
     for _ in range(200):  # a constant drag: the average approaches it as 1 - (1 - w)^n
-        c._store_density(z, np.array([1.0]), z, np.zeros(1))
+        c._store_density(c._cells(z)[0], np.array([1.0]), z, np.zeros(1))
     k = int(30.2 / sc.wind.dz)
     assert c.fema[k] == pytest.approx((1 - (1 - w) ** 200) / (sc.domain.Lx * sc.domain.Ly * sc.wind.dz), rel=1e-12)
     d = Coupler(sc)
@@ -125,7 +125,8 @@ def test_mixing_length_wall_below_the_bed_surface():
     c.set_bed_surface(zbed, np.full(zbed.size, 0.5))
     assert c.z_b == pytest.approx(10.0)
     c.weight = 1.0
-    c._store_density(np.array([12.0]), np.array([0.8 * sc.fluid.tau * area]), zbed, np.zeros(zbed.size))
+    c._store_density(c._cells(np.array([12.0]))[0], np.array([0.8 * sc.fluid.tau * area]), zbed,
+                      np.zeros(zbed.size))
     c.update_wind()
     z_w, tau_w = c.wall_fluid_stress()
     assert z_w == pytest.approx(10.0 - sc.wind.wall_depth)

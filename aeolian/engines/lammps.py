@@ -16,6 +16,7 @@ exception raised in a ctypes callback is printed and ignored by Python, so it is
 
 from __future__ import annotations
 
+import ctypes
 import os
 import re
 from typing import Iterable
@@ -105,6 +106,13 @@ class LammpsEngine:
         self._dirty = True            # next run needs a full setup (pre yes)
         self._ext: dict[str, dict] = {}  # fix id -> {callback, every, called}
         self._cb_error: BaseException | None = None
+        self._known_arrays: set[str] = set()  # per-atom names that this atom style has
+        self._views: dict[str, tuple[int, int, np.ndarray]] = {}  # name -> (data address, nlocal, numpy view)
+        # private prototypes of two library calls (the lammps module re-types its shared ones on every call)
+        self._c_atom = self._lmp.lib["lammps_extract_atom"]
+        self._c_atom.argtypes, self._c_atom.restype = [ctypes.c_void_p, ctypes.c_char_p], ctypes.c_void_p
+        self._c_global = self._lmp.lib["lammps_extract_global"]
+        self._c_global.argtypes, self._c_global.restype = [ctypes.c_void_p, ctypes.c_char_p], ctypes.c_void_p
         if check_styles:
             missing = self.missing_styles(required)
             if missing:
@@ -187,7 +195,8 @@ class LammpsEngine:
         return int(self._lmp.get_natoms())
 
     def nlocal(self) -> int:
-        return int(self._lmp.extract_global("nlocal"))
+        p = self._c_global(self._lmp.lmp, b"nlocal")
+        return ctypes.c_int.from_address(p).value if p else 0
 
     def step(self) -> int:
         return int(self._lmp.extract_global("ntimestep"))
@@ -212,15 +221,25 @@ class LammpsEngine:
             else:
                 per_type = self._lmp.numpy.extract_atom("mass", nelem=self._lmp.extract_global("ntypes") + 1, dim=1)
                 return np.asarray(per_type)[self.array("type")].copy()
-        if self._lmp.extract_atom(name) is None:
-            raise EngineError(f"LAMMPS has no per-atom array {name!r} in this atom style; "
-                              f"use one of id, type, x, v, f, radius, mass, omega (atom_style sphere)")
+        if name not in self._known_arrays:  # checked once per name: the callback asks for the same ones every call
+            if self._lmp.extract_atom(name) is None:
+                raise EngineError(f"LAMMPS has no per-atom array {name!r} in this atom style; "
+                                  f"use one of id, type, x, v, f, radius, mass, omega (atom_style sphere)")
+            self._known_arrays.add(name)
         if n == 0:
             return np.zeros((0, 3) if name in _VECTORS else (0,))
+        # The view stays valid until LAMMPS reallocates the array (atoms added, storage grown) or the count changes:
+        # reuse it while the data address and nlocal are those it was made for (sorting permutes in place).
+        p = self._c_atom(self._lmp.lmp, name.encode())
+        data = ctypes.c_void_p.from_address(p).value if name in _VECTORS else p  # rows of a 2-D array are contiguous
+        hit = self._views.get(name)
+        if hit is not None and hit[0] == data and hit[1] == n:
+            return hit[2]
         if name in _VECTORS:
             a = self._lmp.numpy.extract_atom(name, nelem=n, dim=3)
         else:
             a = self._lmp.numpy.extract_atom(name, nelem=n)
+        self._views[name] = (data, n, a)
         return a
 
     # -- external forces -----------------------------------------------------------------------------------------
