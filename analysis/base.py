@@ -14,7 +14,11 @@ log = logging.getLogger(__name__)
 class AnalysisBase:
     """Subclasses implement ``_prepare()``, ``_single_frame(frame)`` and ``_conclude()`` and store their output in
     ``self.results`` (attribute-access dict). ``reader`` is a :class:`analysis.readers.FastDumpReader` or
-    :class:`analysis.readers.MDADumpReader`."""
+    :class:`analysis.readers.MDADumpReader`.
+
+    An analysis whose per-frame work is a sum over grains may also implement ``_batch(batch)`` (an
+    :class:`analysis.readers.Batch` of many frames, rows in file order) and return True from ``_batched()``: ``run``
+    then hands over batches instead of frames, which saves the per-frame array overhead and the sort by atom id."""
 
     def __init__(self, reader, verbose: bool = False):
         self.reader = reader
@@ -30,6 +34,13 @@ class AnalysisBase:
     def _conclude(self) -> None:  # pragma: no cover
         pass
 
+    def _batched(self) -> bool:
+        """True to be handed batches of frames (``_batch``) instead of single frames."""
+        return False
+
+    def _batch(self, batch) -> None:
+        raise NotImplementedError
+
     def run(self, start: int | None = None, stop: int | None = None, step: int | None = None,
             tmin: int | None = None) -> "AnalysisBase":
         """Analyse frames ``[start:stop:step]`` of those with time step >= ``tmin``; returns self."""
@@ -43,11 +54,21 @@ class AnalysisBase:
         for r in self.reader.report:
             log.warning("%s: %s", self.reader.path, r)
         self._prepare()
-        frames = self.reader.frames(self.frames_info)
+        bar = None
         if self.verbose:
             from tqdm import tqdm
-            frames = tqdm(frames, total=self.n_frames, desc=type(self).__name__)
-        for frame in frames:
-            self._single_frame(frame)
+            bar = tqdm(total=self.n_frames, desc=type(self).__name__)
+        if self._batched():
+            for batch in self.reader.batches(self.frames_info):
+                self._batch(batch)
+                if bar is not None:
+                    bar.update(len(batch))
+        else:
+            for frame in self.reader.frames(self.frames_info):
+                self._single_frame(frame)
+                if bar is not None:
+                    bar.update(1)
+        if bar is not None:
+            bar.close()
         self._conclude()
         return self

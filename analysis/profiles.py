@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from aeolian.profiles import ProfileAccumulator, transport_rate, uniform_edges
+from aeolian.profiles import ProfileAccumulator, sphere_volume, transport_rate, uniform_edges
 
 from .base import AnalysisBase
 from .readers import ContactReader, DumpError, contact_forces, contact_heights
@@ -23,8 +23,10 @@ class ProfileAnalysis(AnalysisBase):
     """
 
     def __init__(self, reader, dz: float, contacts: ContactReader | None = None, zmin: float | None = None,
-                 zmax: float | None = None, contact_tol: float = 1e-3, area: float | None = None, **kw):
+                 zmax: float | None = None, contact_tol: float = 1e-3, area: float | None = None,
+                 batched: bool = True, **kw):
         super().__init__(reader, **kw)
+        self.batched = bool(batched)  # bin many frames per call when no contacts are read (same sums, other order)
         if area is not None and not area > 0:
             raise ValueError(f"--area {area!r}: give the positive bed area Delta_x Delta_y (d^2)")
         self.area = area
@@ -61,24 +63,41 @@ class ProfileAnalysis(AnalysisBase):
             self._next_c = next(self._cframes, None)
             self.results.report.extend(f"contacts: {r}" for r in self.contacts.report)
 
-    def _single_frame(self, frame):
-        d = frame.data
+    def _batched(self) -> bool:
+        return self.contacts is None and self.batched  # contact frames are matched to atom frames one by one
+
+    def _check_area(self, info, y) -> None:
+        """Quasi-2D detection on the first frame (``y``: its grains' y), a fixed box area on the others."""
         if not self._area_checked:
             self._area_checked = True
-            y = d.get("y")
-            width = frame.box[1, 1] - frame.box[1, 0]
+            width = info.box[1, 1] - info.box[1, 0]
             if y is not None and len(y) > 1 and np.ptp(y) < 1e-6 and width < 2.0:
                 # quasi-2D: grains confined to one plane in a box widened past the largest grain; the paper's
                 # normalising width is Delta_y = 1 (Eq. S4)
-                self.acc.area = frame.area / width
+                self.acc.area = info.area / width
                 self.results.report.append(f"quasi-2D dump (all grains in the plane y = {y[0]:.6g}): phi uses "
                                            f"Delta_y = 1, not the box width {width:.4g} (override with area=)")
-        elif self.area is None and not math.isclose(frame.area, self.frames_info[0].area, rel_tol=1e-9):
-            raise DumpError(f"{self.reader.path}: box area changes at step {frame.step} ({frame.area} vs "
+        elif self.area is None and not math.isclose(info.area, self.frames_info[0].area, rel_tol=1e-9):
+            raise DumpError(f"{self.reader.path}: box area changes at step {info.step} ({info.area} vs "
                             f"{self.frames_info[0].area}); profiles need a fixed horizontal box")
+
+    def _batch(self, batch):
+        d = batch.data
+        y = d.get("y")
+        for k, info in enumerate(batch.frames):
+            self._check_area(info, None if y is None else y[batch.rows(k)])
+        v = np.column_stack([d["vx"], d.get("vy", np.zeros_like(d["vx"])), d["vz"]])
+        self.acc.add_frame(d["z"], d["radius"], v, nframes=len(batch))
+        w = sphere_volume(d["radius"]) * np.asarray(d["vx"], float)
+        for k, info in enumerate(batch.frames):  # Eq. S5 per frame, as transport_rate does
+            self._q.append((info.step, info.time, float(np.sum(w[batch.rows(k)]) / self.acc.area)))
+
+    def _single_frame(self, frame):
+        d = frame.data
+        self._check_area(frame, d.get("y"))
         v = np.column_stack([d["vx"], d.get("vy", np.zeros_like(d["vx"])), d["vz"]])
         self.acc.add_frame(d["z"], d["radius"], v)
-        self._q.append((frame.step, frame.time, transport_rate(d["radius"], d["vx"], frame.area)))  # Eq. S5
+        self._q.append((frame.step, frame.time, transport_rate(d["radius"], d["vx"], self.acc.area)))  # Eq. S5
         c = getattr(self, "_next_c", None)
         if c is not None and c.step == frame.step:
             if len(c):

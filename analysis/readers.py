@@ -72,6 +72,44 @@ class Frame:
         return len(next(iter(self.data.values()))) if self.data else 0
 
 
+@dataclass
+class Batch:
+    """Consecutive frames in one set of arrays, for analyses that bin many frames at once: ``data`` maps canonical
+    names to the frames' rows one after another, in file order (not sorted by id); frame k holds the rows
+    ``offsets[k]:offsets[k + 1]``."""
+
+    frames: list[FrameInfo]
+    data: dict[str, np.ndarray]
+    offsets: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def rows(self, k: int) -> slice:
+        return slice(int(self.offsets[k]), int(self.offsets[k + 1]))
+
+
+def batches_of(frames: Iterable[Frame], infos: Sequence[FrameInfo], max_lines: int = 500_000) -> Iterator[Batch]:
+    """Group per-frame arrays into :class:`Batch` es of at most ``max_lines`` rows (at least one frame each)."""
+    info = {f.index: f for f in infos}
+    group: list[Frame] = []
+    rows = 0
+
+    def emit():
+        keys = [k for k in group[0].data if all(k in g.data for g in group)]
+        data = {k: np.concatenate([g.data[k] for g in group]) for k in keys}
+        return Batch([info[g.index] for g in group], data, np.cumsum([0] + [len(g) for g in group]))
+
+    for fr in frames:
+        if group and rows + len(fr) > max_lines:
+            yield emit()
+            group, rows = [], 0
+        group.append(fr)
+        rows += len(fr)
+    if group:
+        yield emit()
+
+
 _ITEM = b"ITEM:"
 
 
@@ -322,14 +360,26 @@ class FastDumpReader:
     def report(self) -> list[str]:
         return self.index.report
 
-    def frames(self, infos: Sequence[FrameInfo] | None = None) -> Iterator[Frame]:
+    def batches(self, infos: Sequence[FrameInfo] | None = None) -> Iterator[Batch]:
+        """The selected frames (default: all) in batches of at most ``batch_lines`` rows, rows in file order."""
         infos = self.index.frames if infos is None else list(infos)
         for path, group in _by_file(infos):
             with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
                 for batch in _batches(group, self.batch_lines):
-                    yield from self._parse(mm, batch)
+                    yield self._parse(mm, batch)
 
-    def _parse(self, mm, batch: list[FrameInfo]) -> Iterator[Frame]:
+    def frames(self, infos: Sequence[FrameInfo] | None = None) -> Iterator[Frame]:
+        for b in self.batches(infos):
+            for k, f in enumerate(b.frames):
+                sl = b.rows(k)
+                data = {name: a[sl] for name, a in b.data.items()}
+                ids = data.get("id")
+                if ids is not None and ids.size > 1 and not np.all(ids[1:] > ids[:-1]):
+                    order = np.argsort(ids, kind="stable")
+                    data = {name: a[order] for name, a in data.items()}
+                yield Frame(f.index, f.step, f.box, data, f.time)
+
+    def _parse(self, mm, batch: list[FrameInfo]) -> Batch:
         cols = batch[0].columns
         m = atom_columns(cols, self.need, self.path, self.radius)
         wanted = [c for c in dict.fromkeys((*self.need, *self.want)) if c in m]
@@ -344,31 +394,24 @@ class FastDumpReader:
                 bad = int(np.flatnonzero(np.isnan(a))[0])
                 raise DumpError(f"{self.path}: short or unreadable data line ({c} missing) in the frame holding "
                                 f"row {bad} of the batch starting at step {batch[0].step}")
+        offsets = np.cumsum([0] + [f.n for f in batch])
         conv: dict[str, np.ndarray] = {}
-        for canon in wanted:  # whole batch at once: one conversion per column, views per frame below
+        for canon in wanted:  # whole batch at once: one conversion per column
             c, how = m[canon]
             a = arrays[c]
             if canon in ("id", "type"):
                 conv[canon] = a.astype(np.int64, copy=False)
                 continue
             a = a.astype(self.dtype, copy=False)
+            if how == "scaled":  # fractional coordinates -> lengths, with each frame's own box
+                ax = "xyz".index(canon)
+                lo = np.repeat([f.box[ax, 0] for f in batch], [f.n for f in batch])
+                hi = np.repeat([f.box[ax, 1] for f in batch], [f.n for f in batch])
+                a = (lo + a * (hi - lo)).astype(self.dtype)
             conv[canon] = a / 2 if how == "half" else a
-        scaled = [canon for canon in wanted if m[canon][1] == "scaled"]
-        off = 0
-        for f in batch:
-            sl = slice(off, off + f.n)
-            off += f.n
-            data = {k: v[sl] for k, v in conv.items()}
-            for canon in scaled:  # fractional coordinates -> lengths
-                lo, hi = f.box["xyz".index(canon)]
-                data[canon] = (lo + data[canon] * (hi - lo)).astype(self.dtype)
-            if "radius" in self.need and "radius" not in data:
-                data["radius"] = np.full(f.n, self.radius, dtype=self.dtype)
-            ids = data.get("id")
-            if ids is not None and ids.size > 1 and not np.all(ids[1:] > ids[:-1]):
-                order = np.argsort(ids, kind="stable")
-                data = {k: v[order] for k, v in data.items()}
-            yield Frame(f.index, f.step, f.box, data, f.time)
+        if "radius" in self.need and "radius" not in conv:
+            conv["radius"] = np.full(int(offsets[-1]), self.radius, dtype=self.dtype)
+        return Batch(list(batch), conv, offsets)
 
 
 def _by_file(infos: Sequence[FrameInfo]) -> Iterator[tuple[str, list[FrameInfo]]]:
@@ -476,6 +519,11 @@ class MDADumpReader:
             if missing:
                 raise DumpError(f"{self.path}: MDAnalysis returned no {missing}")
             yield Frame(f.index, f.step, f.box, data, f.time)
+
+    def batches(self, infos: Sequence[FrameInfo] | None = None, max_lines: int = 500_000) -> Iterator[Batch]:
+        """The selected frames grouped into batches (rows sorted by id within each frame, as MDAnalysis reads them)."""
+        infos = self.index.frames if infos is None else list(infos)
+        return batches_of(self.frames(infos), infos, max_lines)
 
 
 def open_dump(path, backend: str = "fast", **kw):

@@ -23,18 +23,24 @@ def frames(n=200, nframes=4, seed=0, shuffle=True):
     return out
 
 
-def profile(path, backend="fast", **kw):
+def profile(path, backend="fast", batched=True, **kw):
     reader = open_dump(path, backend=backend, **kw)
-    return ProfileAnalysis(reader, dz=0.25, zmin=0, zmax=10).run().results
+    return ProfileAnalysis(reader, dz=0.25, zmin=0, zmax=10, batched=batched).run().results
 
 
 def test_fast_path_and_mdanalysis_give_identical_profiles(tmp_path):
     p = tmp_path / "a.dump"
     write_dump(p, frames(), COLS, fmt="%g")  # LAMMPS' default %g output
-    fast = profile(p, "fast", dtype=np.float32)
-    mda = profile(p, "mdanalysis")
+    # frame by frame, grains in id order on both sides: the same sums in the same order, bit for bit
+    fast = profile(p, "fast", batched=False, dtype=np.float32)
+    mda = profile(p, "mdanalysis", batched=False)
     assert np.array_equal(fast.profiles.to_numpy(), mda.profiles.to_numpy(), equal_nan=True)
     assert np.array_equal(fast.timeseries["Q"].to_numpy(), mda.timeseries["Q"].to_numpy())
+    # batched (the default): the fast path sums in file order, MDAnalysis in id order; equal to rounding
+    fb, mb = profile(p, "fast", dtype=np.float32), profile(p, "mdanalysis")
+    for r in (fb, mb):
+        np.testing.assert_allclose(r.profiles.to_numpy(), mda.profiles.to_numpy(), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(r.timeseries["Q"], mda.timeseries["Q"], rtol=1e-12, atol=1e-15)
     # default float64 fast path agrees to float32 precision
     f64 = profile(p, "fast")
     assert np.allclose(f64.profiles["phi"], fast.profiles["phi"], rtol=0, atol=1e-12 + 1e-6 * fast.profiles["phi"])
