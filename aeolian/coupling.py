@@ -197,7 +197,7 @@ class Coupler:
                         zmax=float(z[mobile].max()) if mobile.any() else 0.0)
         if self.profiles is not None and self.profile_every_calls and engine.step() >= self.profile_start_step \
                 and self.calls % self.profile_every_calls == 0:
-            self.profiles.add_frame(z, radius, v)
+            self.profiles.stage_frame(z, radius, v)  # binned in groups: see ProfileAccumulator.stage_frame
         self.calls += 1
         if self.calls % self.wind_calls == 0:
             self.set_bed_surface(z, radius)

@@ -69,6 +69,8 @@ class ProfileAccumulator:
     nframes: int = 0  # frames of grain data
     ncontact_frames: int = 0  # frames of contact data
     outside: int = 0  # grain centres outside the grid (summed over frames), reported, not binned
+    stage_rows: int = 50_000  # stage_frame bins the staged frames once they hold this many grains
+    _staged: list = field(default_factory=list, repr=False, compare=False)  # copied frames, not yet binned
 
     def __post_init__(self):
         e = np.asarray(self.z_edges, dtype=float)
@@ -143,6 +145,23 @@ class ProfileAccumulator:
             s[_F[name]] += np.bincount(k, weights=w, minlength=nb)
         self.nframes += int(nframes)
 
+    def stage_frame(self, z, radius, v) -> None:
+        """add_frame, deferred: copy the frame now (a few us) and bin the staged frames together once they hold
+        ``stage_rows`` grains. Binning one frame costs mostly fixed per-call overhead (~100-200 us for 1000 grains),
+        so in-situ sampling every few steps stages frames. Every method that reads or saves the sums flushes first."""
+        self._staged.append((np.array(z, dtype=float).ravel(), np.broadcast_to(np.asarray(radius, float),
+                                                                              np.shape(z)).copy(),
+                             np.array(v, dtype=float)))
+        if sum(a[0].size for a in self._staged) >= self.stage_rows:
+            self.flush()
+
+    def flush(self) -> None:
+        """Bin the staged frames."""
+        if self._staged:
+            staged, self._staged = self._staged, []
+            z, r, v = (np.concatenate(a) for a in zip(*staged))
+            self.add_frame(z, r, v, nframes=len(staged))
+
     def add_contacts(self, z1, z2, force, *, nframes: int = 1) -> None:
         """Add contacts of ``nframes`` frames: centre heights of the two grains (d) and the force on grain 1 by
         grain 2, ``force`` (M, 3) [F_x, F_y, F_z] or (M, 2) [F_x, F_z] (rho_p g d^3). Each contact once.
@@ -193,7 +212,9 @@ class ProfileAccumulator:
 
     def merge(self, other: "ProfileAccumulator") -> "ProfileAccumulator":
         """Add the sums of ``other`` (same grid and area) into this one; returns self."""
+        self.flush()
         self._check_compatible(other)
+        other.flush()
         self.sums += other.sums
         self.contact += other.contact
         self.nframes += other.nframes
@@ -205,17 +226,20 @@ class ProfileAccumulator:
         return self.copy().merge(other)
 
     def copy(self) -> "ProfileAccumulator":
+        self.flush()
         return ProfileAccumulator(self.z_edges.copy(), self.area, self.sums.copy(), self.contact.copy(),
                                   self.nframes, self.ncontact_frames, self.outside)
 
     def reset(self) -> None:
         """Zero the sums (e.g. at the end of a transient), keeping the grid."""
+        self._staged = []
         self.sums[:] = 0.0
         self.contact[:] = 0.0
         self.nframes = self.ncontact_frames = self.outside = 0
 
     def state(self) -> dict:
         """Plain-python/numpy state for checkpoints (np.savez, pickle, json via .tolist())."""
+        self.flush()
         return {"z_edges": self.z_edges, "area": self.area, "sums": self.sums, "contact": self.contact,
                 "nframes": self.nframes, "ncontact_frames": self.ncontact_frames, "outside": self.outside}
 
@@ -246,6 +270,7 @@ class ProfileAccumulator:
         without contact data); pg = pgk + pgc, tg = tgk + tgc; q = phi vx (so Q = sum q dz, Eq. S5).
         Averages are NaN in bins no grain visited; phi and kinetic stresses are 0 there.
         """
+        self.flush()
         e = self.z_edges
         dz = np.diff(e)
         s = self.sums
@@ -276,6 +301,7 @@ class ProfileAccumulator:
 
     def transport_rate(self) -> float:
         """Q = integral phi <v_x> dz (Eq. S5), frame-averaged, over the grid (d sqrt(g d))."""
+        self.flush()
         return float(self.sums[_F["vx"]].sum() / (self.area * max(self.nframes, 1)))
 
 

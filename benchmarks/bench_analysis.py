@@ -108,25 +108,33 @@ run 2000
 """
 
 
-def insitu_target(engine, n: int, chunks: int = 20, every: int = 100) -> dict:
+def insitu_target(engine, n: int, chunks: int = 40, every: int = 100) -> dict:
     from aeolian.profiles import ProfileAccumulator, uniform_edges
 
     engine.commands(DECK.format(n=n, lx=max(20, n // 25)).splitlines())
-    acc = ProfileAccumulator(uniform_edges(0, 60, 0.1), area=max(20, n // 25))
-    t_run, t_arrays, t_kernel = [], [], []
+    direct = ProfileAccumulator(uniform_edges(0, 60, 0.1), area=max(20, n // 25))
+    staged = ProfileAccumulator(uniform_edges(0, 60, 0.1), area=max(20, n // 25))
+    t_run, t_arrays, t_direct, t_staged = [], [], [], []
     for _ in range(chunks):
         t0 = time.perf_counter()
         engine.run(every)
         t1 = time.perf_counter()
         x, v, r = engine.array("x"), engine.array("v"), engine.array("radius")
         t2 = time.perf_counter()
-        acc.add_frame(x[:, 2], r, v)
+        direct.add_frame(x[:, 2], r, v)
         t3 = time.perf_counter()
+        staged.stage_frame(x[:, 2], r, v)  # what the coupling loop calls: copies, bins in groups of stage_rows
+        t4 = time.perf_counter()
         t_run.append(t1 - t0)
         t_arrays.append(t2 - t1)
-        t_kernel.append(t3 - t2)
+        t_direct.append(t3 - t2)
+        t_staged.append(t4 - t3)
+    t0 = time.perf_counter()
+    staged.flush()
+    t_staged[-1] += time.perf_counter() - t0
     med = lambda t: float(np.median(t[1:]))  # first chunk warms up; medians resist the shared machine's spikes
-    return {"n": n, "step_s": med(t_run) / every, "arrays_s": med(t_arrays), "frame_s": med(t_kernel), "every": every}
+    return {"n": n, "step_s": med(t_run) / every, "arrays_s": med(t_arrays), "frame_s": med(t_direct),
+            "staged_s": float(np.mean(t_staged[1:])), "every": every}  # staged: mean, the flushes included
 
 
 def bench_insitu(sizes: list[int]) -> None:
@@ -135,11 +143,11 @@ def bench_insitu(sizes: list[int]) -> None:
     print("in-situ: LAMMPS gran/hooke/history settling bed, one frame binned every 100 steps")
     for n in sizes:
         r = run_in_process("lammps", insitu_target, n, timeout=600)
-        over = r["frame_s"] / (r["every"] * r["step_s"])
-        over_all = (r["frame_s"] + r["arrays_s"]) / (r["every"] * r["step_s"])
-        print(f"  {n:6d} grains: step {r['step_s'] * 1e6:8.1f} us, kernel add_frame {r['frame_s'] * 1e6:8.1f} us, "
-              f"engine.array x3 {r['arrays_s'] * 1e6:8.1f} us; overhead at every={r['every']}: kernel "
-              f"{100 * over:.2f} %, with arrays {100 * over_all:.2f} %")
+        run = r["every"] * r["step_s"]
+        print(f"  {n:6d} grains: step {r['step_s'] * 1e6:8.1f} us, engine.array x3 {r['arrays_s'] * 1e6:6.1f} us; "
+              f"add_frame per frame {r['frame_s'] * 1e6:7.1f} us ({100 * r['frame_s'] / run:.2f} % of "
+              f"{r['every']} steps), stage_frame (flushes included) {r['staged_s'] * 1e6:7.1f} us "
+              f"({100 * r['staged_s'] / run:.2f} %, with the arrays {100 * (r['staged_s'] + r['arrays_s']) / run:.2f} %)")
 
 
 def main() -> None:

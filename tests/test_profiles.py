@@ -137,3 +137,23 @@ def test_grains_outside_grid_are_counted_not_binned():
 def test_bad_grid_is_refused(bad):
     with pytest.raises(ValueError):
         ProfileAccumulator(np.asarray(bad["z_edges"], float), bad["area"])
+
+
+def test_staged_frames_equal_frame_by_frame_binning():
+    """stage_frame (in-situ sampling) defers the binning; every reader of the sums flushes, so the profiles, the
+    checkpoint state and Q equal those of add_frame frame by frame (to summation-order rounding)."""
+    rng = np.random.default_rng(3)
+    edges = uniform_edges(0, 10, 0.25)
+    direct, staged = ProfileAccumulator(edges, 20.0), ProfileAccumulator(edges, 20.0, stage_rows=350)
+    for _ in range(7):  # 100 grains per frame: one flush after the 4th frame; frames 5-7 wait for a reader
+        z, r, v = rng.uniform(-1, 11, 100), rng.uniform(0.45, 0.55, 100), rng.normal(size=(100, 3))
+        direct.add_frame(z, r, v)
+        staged.stage_frame(z, r, v)
+        z[:] = -5.0  # the caller may reuse its arrays (an engine's views): staged frames are copies
+    assert staged.nframes == 4  # one flush so far
+    st = staged.state()
+    assert st["nframes"] == 7 and staged.outside == direct.outside > 0
+    np.testing.assert_allclose(st["sums"], direct.state()["sums"], rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(staged.profiles().to_numpy(), direct.profiles().to_numpy(), rtol=1e-12, atol=1e-14)
+    staged.stage_frame(np.array([1.0]), 0.5, np.ones((1, 3)))
+    assert staged.transport_rate() == pytest.approx((direct.transport_rate() * 7 + sphere_volume(0.5) / 20.0) / 8)
