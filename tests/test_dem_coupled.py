@@ -1,10 +1,12 @@
 """Coupled smoke runs on both engines (slow stage): sustained transport, the momentum path wind -> grains -> glued
 layer, the same Q on LAMMPS and LIGGGHTS, resume after a kill, and a blow-up that stops with a clear message.
 
-One coupled smoke run per engine (module fixture, ~1040 grains, 240 time units: the smoke example's 120 still end in
-the growth of the transport after the launch) serves every test of that engine; averages over t >= 120.
-The wind solver alone (law of the wall to 1e-6, smooth-wall viscous sublayer + log law, prescribed tau_g against
-solve_ivp) is tested in tests/test_wind.py; one grain in a prescribed wind in tests/test_coupling.py.
+Coupled smoke runs (~1040 grains, 240 time units: the smoke example's 120 still end in the growth of the transport
+after the launch; averages over t >= 120) for three seeds per engine, i.e. three independent beds and launches, two
+runs at a time (each run is its own engine process). The first seed's run serves every single-run test of that
+engine; the flux comparison uses all three. The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
+sublayer + log law, prescribed tau_g against solve_ivp) is tested in tests/test_wind.py; one grain in a prescribed
+wind in tests/test_coupling.py.
 """
 
 import json
@@ -13,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +28,7 @@ from aeolian.scene import resolve
 pytestmark = pytest.mark.slow
 
 ENGINES = ("lammps", "liggghts")
+SEEDS = (10007, 10009, 10037)  # primes above 10000 (LIGGGHTS); each seed makes its own bed and launch
 DURATION, STEADY_FROM = 240.0, 120.0
 SMOKE = [f"time.duration={DURATION}", f"outputs.profiles.start={STEADY_FROM}"]  # summary means from STEADY_FROM
 
@@ -35,14 +39,24 @@ def root(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def smoke(root):
-    """{engine: (summary, series)} of one coupled smoke run per engine."""
-    out = {}
-    for engine in ENGINES:
-        summary = run(resolve("smoke").with_overrides(SMOKE), engine, root / f"smoke-{engine}", beds=root / "beds",
+def ensemble(root):
+    """{engine: [(summary, series) per seed]} of coupled smoke runs, two at a time."""
+    def one(engine, seed):
+        out = root / f"smoke-{engine}-{seed}"
+        summary = run(resolve("smoke").with_overrides([*SMOKE, f"seed={seed}"]), engine, out, beds=root / "beds",
                       progress=False)
-        out[engine] = (summary, pd.read_csv(root / f"smoke-{engine}" / "series.csv"))
-    return out
+        return summary, pd.read_csv(out / "series.csv")
+
+    jobs = [(e, s) for s in SEEDS for e in ENGINES]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda job: one(*job), jobs))
+    return {e: [r for (je, _), r in zip(jobs, results) if je == e] for e in ENGINES}
+
+
+@pytest.fixture(scope="module")
+def smoke(ensemble):
+    """{engine: (summary, series)} of the first seed's run."""
+    return {e: runs[0] for e, runs in ensemble.items()}
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -80,11 +94,24 @@ def test_glued_layer_takes_the_total_drag(smoke, engine):
     assert glued == pytest.approx(supplied, rel=0.05), (engine, late.glued_fx.mean(), gained, supplied)
 
 
-def test_engines_give_the_same_flux(smoke):
-    (a, _), (b, _) = smoke["lammps"], smoke["liggghts"]
-    diff = abs(a["Q_mean"] - b["Q_mean"])
-    err = float(np.hypot(a["Q_err"], b["Q_err"]))
-    assert diff < 2.0 * err, (a["Q_mean"], a["Q_err"], b["Q_mean"], b["Q_err"])  # within two combined std errors
+def _engine_flux(runs) -> tuple[float, float]:
+    """Mean Q of independent runs and its error: the larger of the runs' own (autocorrelation) errors combined and
+    the scatter of the run means (a 120-unit window holds only ~4 autocorrelation times, so one run's error bar is
+    itself uncertain by ~35%; the seed scatter checks it)."""
+    q = np.array([r["Q_mean"] for r, _ in runs])
+    e = np.array([r["Q_err"] for r, _ in runs])
+    internal = float(np.sqrt((e**2).sum())) / q.size
+    external = float(q.std(ddof=1)) / np.sqrt(q.size)
+    return float(q.mean()), max(internal, external)
+
+
+def test_engines_give_the_same_flux(ensemble):
+    """LAMMPS and LIGGGHTS: the same mean Q over three seeds each, within two combined standard errors."""
+    (qa, ea), (qb, eb) = (_engine_flux(ensemble[e]) for e in ENGINES)
+    per_run = {e: [(round(r["Q_mean"], 4), round(r["Q_err"], 4)) for r, _ in ensemble[e]] for e in ENGINES}
+    print(f"Q per run (mean, error): {per_run}; engines {qa:.4f} +- {ea:.4f}, {qb:.4f} +- {eb:.4f}")  # pytest -rP
+    assert abs(qa - qb) < 2.0 * float(np.hypot(ea, eb)), (qa, ea, qb, eb, per_run)
+    assert max(ea / qa, eb / qb) < 0.1, per_run  # the comparison resolves a 20% difference between the engines
 
 
 def _cli(*args, **kw):
