@@ -40,6 +40,8 @@ def register(subparsers) -> None:
     q.add_argument("--contact-preset", default=None, metavar="NAME",
                    help="'liggghts' (pair/gran/local pos id force_normal force_tangential) or 'liggghts:KW,KW,...'")
     q.add_argument("--timeseries-out", default=None, metavar="CSV", help="also write Q per frame (step, time, Q)")
+    q.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="processes sharing the frames (default 1; not with --contacts, which go frame by frame)")
     q.add_argument("--out", required=True, help="output CSV (written through a temporary name)")
     q.set_defaults(func=_profiles)
 
@@ -117,7 +119,7 @@ def _profiles(args) -> int:
         st = reader.index.steps
         tmin = int(st[0] + args.start_fraction * (st[-1] - st[0]))
     ana = ProfileAnalysis(reader, args.dz, contacts=contacts, zmin=args.zmin, zmax=args.zmax,
-                          area=args.area).run(tmin=tmin)
+                          area=args.area).run(tmin=tmin, n_workers=args.jobs)
     write_csv(ana.results.profiles, args.out)
     if args.timeseries_out:
         write_csv(ana.results.timeseries, args.timeseries_out)

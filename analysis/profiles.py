@@ -92,6 +92,18 @@ class ProfileAnalysis(AnalysisBase):
         for k, info in enumerate(batch.frames):  # Eq. S5 per frame, as transport_rate does
             self._q.append((info.step, info.time, float(np.sum(w[batch.rows(k)]) / self.acc.area)))
 
+    def _part(self):
+        return self.acc, self._q, self.results.report
+
+    def _combine(self, parts):
+        self.acc = parts[0][0]
+        self._q = []
+        for acc, q, report in parts:
+            if acc is not self.acc:
+                self.acc.merge(acc)
+            self._q.extend(q)
+            self.results.report.extend(r for r in report if r not in self.results.report)
+
     def _single_frame(self, frame):
         d = frame.data
         self._check_area(frame, d.get("y"))

@@ -65,13 +65,17 @@ def bench_dumps(natoms: int, nframes: int, repeat: int) -> None:
         def fast_profiles():
             ProfileAnalysis(open_dump(path, backend="fast"), 0.1).run()
 
+        def fast_profiles_2():
+            ProfileAnalysis(open_dump(path, backend="fast"), 0.1).run(n_workers=2)
+
         def fast_read_only():
             for _ in open_dump(path).frames():
                 pass
 
         res = {name: best_of(fn, repeat) for name, fn in
                [("MDAnalysis DumpReader, read only", mda_plain), ("MDAnalysis backend + profiles", mda_profiles),
-                ("fast path, read only", fast_read_only), ("fast path + profiles", fast_profiles)]}
+                ("fast path, read only", fast_read_only), ("fast path + profiles", fast_profiles),
+                ("fast path + profiles, 2 processes", fast_profiles_2)]}
         print(f"dump: {natoms} atoms x {nframes} frames = {af:.3g} atom-frames, {path.stat().st_size / 1e6:.1f} MB"
               f" (best of {repeat})")
         for name, t in res.items():
@@ -80,6 +84,8 @@ def bench_dumps(natoms: int, nframes: int, repeat: int) -> None:
         print(f"  ratio fast path + profiles / MDAnalysis plain reader: {base / res['fast path + profiles']:.1f}x")
         print(f"  ratio fast path + profiles / MDAnalysis + profiles:   "
               f"{res['MDAnalysis backend + profiles'] / res['fast path + profiles']:.1f}x")
+        print(f"  ratio fast path + profiles on 2 processes / MDAnalysis plain reader (1 process): "
+              f"{base / res['fast path + profiles, 2 processes']:.1f}x")
 
 
 # ---------------------------------------------------------------- in-situ: kernel per frame vs engine steps

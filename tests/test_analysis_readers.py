@@ -210,3 +210,16 @@ def test_quasi2d_dump_normalises_by_unit_width(tmp_path):
     assert any("quasi-2D" in r for r in res.report)
     forced = ProfileAnalysis(open_dump(tmp_path / "q.dump"), 0.25, zmin=0, zmax=10, area=13.2).run().results
     assert np.isclose((forced.profiles["phi"] * 0.25).sum(), vol / 13.2)
+
+
+def test_profiles_on_two_processes_equal_one(tmp_path):
+    """run(n_workers=2): shares of the frames on two processes, merged: the same profiles and per-frame Q."""
+    p = tmp_path / "a.dump"
+    write_dump(p, frames(nframes=5), COLS)
+    one = ProfileAnalysis(open_dump(p), dz=0.25, zmin=0, zmax=10).run(tmin=100).results
+    two = ProfileAnalysis(open_dump(p), dz=0.25, zmin=0, zmax=10).run(tmin=100, n_workers=2).results
+    assert two.n_frames == one.n_frames == 4
+    np.testing.assert_allclose(two.profiles.to_numpy(), one.profiles.to_numpy(), rtol=1e-12, atol=1e-15)
+    assert two.timeseries.equals(one.timeseries)
+    with pytest.raises(ValueError, match="n_workers"):
+        ProfileAnalysis(open_dump(p), dz=0.25).run(n_workers=0)
