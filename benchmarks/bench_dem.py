@@ -12,6 +12,8 @@ the same moving state). From that restart, in fresh engine children:
              its CPU time spent inside the coupling callback (Coupler.__call__: drag, binning, wind solves).
 Without wind the bare run's grains stop saltating, so part of coupled/bare is the engine's own extra work on a
 livelier system; 1 - callback share is the engine's part of the coupled run on the same dynamics.
+The column "1 - share" is therefore the coupled/bare ratio on the same dynamics (the Python wrapper around the
+callback, a few us per call, is not counted in the share).
 Each configuration is measured --repeat times interleaved (bare, coupled, bare, ...) and the best is kept. Rates are
 atom-steps per CPU second of the engine child (its Python coupling included), which the load of a shared machine
 inflates much less than wall time (--clock wall for wall time); compare the ratios printed in one run.
@@ -152,13 +154,13 @@ def main() -> None:
     print(f"\nsmoke scene scaled, from a restart at t = {a.warmup:g}, {a.time:g} time units per measurement, best of "
           f"{a.repeat}; atom-steps per {a.clock} second")
     print(f"{'grains':>7} {'engine':9} {'contact style':27} {'every':>5} {'bare':>10} {'coupled':>10} "
-          f"{'coupled/bare':>13} {'callback CPU share':>19}")
+          f"{'coupled/bare':>13} {'callback CPU share':>19} {'1 - share':>10}")
     for r in rows:
         ratio = r["coupled"] / r["bare"] if r["coupled"] == r["coupled"] else float("nan")
         cpl = f"{r['coupled']:10.3g}" if r["coupled"] == r["coupled"] else f"{'-':>10}"
         every = str(r["every"]) if r["every"] else "-"
         print(f"{r['grains']:7d} {r['engine']:9} {r['style']:27} {every:>5} {r['bare']:10.3g} {cpl} {ratio:13.3f} "
-              f"{r['share']:19.3f}")
+              f"{r['share']:19.3f} {1 - r['share']:10.3f}")
     print("\nratios side by side (same grains, same run):")
     for n in sorted({r["grains"] for r in rows}):
         by = {(r["engine"], r["style"]): r for r in rows if r["grains"] == n and r["every"] in (0, everies[0])}
