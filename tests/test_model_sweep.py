@@ -143,3 +143,30 @@ def test_phase_line_crosses_one_at_the_states_and_sign_of_dR_dphi():
         assert phi == pytest.approx(states[label].phi_s, rel=0.02)
         dR = (f[jj + 1] - f[jj]) / (pl.phi_s.to_numpy()[jj + 1] - pl.phi_s.to_numpy()[jj])
         assert (dR > 0) == (label == "saturated")
+
+
+def test_eq_m5_factor_is_not_the_model_s_at_saturated_dilation(monkeypatch):
+    """Why Eq. M5 fails at small s whatever tau_g(0) and tau_t are: there tau >> tau_Y and X = N_e/N_e_stat sits at
+    its maximum 34 (Eq. M4). Freezing X (N_e = X N_e_stat, ejecta speed unchanged) at v_s = 10^3, s = 4^3 v_s^2/10
+    (no jump, so tau_t is the exact Q = 0 point for every X): X = 1 follows Eq. M5 (measured 0.95-1.11 at 2, 5,
+    10 tau_t), X = 34 lies 1.22-1.49 above it: the model's V falls more slowly than X^(-2/3)."""
+    from aeolian.model import curve as cv
+    from aeolian.model import splash as sp
+    v_s = 1000.0
+    s = 4**3 * v_s**2 / 10
+
+    def ratios(X):
+        monkeypatch.setattr(sp, "cooperative_factor", lambda taug0: np.full(np.shape(taug0), X))
+        c = cv.build(s, v_s, "cooperative", "excess", 1.0)
+        taus = np.array([2.0, 5.0, 10.0]) * c.tau_t_sat
+        out = []
+        for t, lst in zip(taus, cv.states_many([c], [taus])[0]):
+            d = next(x for x in lst if x["state"] == "saturated" and x["converged"])
+            out.append(d["Q"] / (t - c.tau_t_sat) / (13.0 * (d["u_star"] / X) ** (2 / 3)))
+        return np.array(out), c.tau_t_sat
+
+    r1, tt1 = ratios(1.0)
+    r34, tt34 = ratios(34.0)
+    assert tt34 == pytest.approx(tt1, rel=1e-9)  # Q -> 0 where phi_s -> 0: the threshold does not see N_e
+    assert np.all((r1 > 0.9) & (r1 < 1.15))
+    assert np.all(r34 > 1.2)
