@@ -128,7 +128,9 @@ def test_phase_line_crosses_one_at_the_states_and_sign_of_dR_dphi():
     """Independent route (Fig. S2, s = 4^6 10^2, v_s^2 = 10^3): R(phi_s) at fixed tau with R free crosses 1 at the
     phi_s of both returned states. Measured sign: dR/dphi_s > 0 at the saturated state and < 0 at the
     undersaturated one, opposite to the Fig. S2 caption (R rises with |v_down^s| through the undersaturated state
-    and falls through the saturated one, while phi_s falls with |v_down^s|)."""
+    and falls through the saturated one, while phi_s falls with |v_down^s|). R of Eq. S20 < 1 means the repton's
+    rebound would outrun its ejection (promotion), so the caption's signs are those of 1/R; either way the
+    saturated state is the stable one."""
     s, v_s = 4**6 * 100.0, math.sqrt(1e3)
     tau = 3 * thresholds(s, v_s)["tau_t_sat"]
     states = {x.state: x for x in solve(s, v_s, tau)}
