@@ -144,6 +144,74 @@ def test_cooperative_excess_variant_uses_tau_minus_static_threshold():
         assert abs(st.R - 1) < 1e-9 and abs(st.R_phase - 1) < 1e-8
 
 
+def _paper_state(st, splash):
+    """The equations of the Supplement written afresh from its text for the salton lift-off of a returned state:
+    Eqs. S12a (scipy lambertw), S13, S14, S18a-S18b, S19a-S19c, S20 (R = 1), S15-S16, M2c integrated with
+    solve_ivp, M3-M4. Returns the closure residuals of Eq. S12b for both trajectories, X and Q."""
+    from scipy.special import lambertw
+    A, B, vs, tau, w = 0.87, 0.72, st.v_s, st.tau, st.v_up_s_z
+
+    def vertical(vz):
+        h = vs * vz - vs**2 * math.log1p(vz / vs)  # Eq. S14
+        return h, -vs - vs * lambertw(-math.exp(-1 - h / vs**2), 0).real  # Eq. S12a
+
+    h_s, vdz_s = vertical(w)
+    sin_t = (A / (-w / vdz_s + B)) ** 2  # Eq. S18b
+    vd_s = -vdz_s / sin_t
+    vu_s = (A - B * sin_t) * vd_s  # Eq. S18a
+    vdx_s, vux_s = math.sqrt(vd_s**2 - vdz_s**2), math.sqrt(vu_s**2 - w**2)
+    ne_stat = 13 * (1 - vu_s**2 / vd_s**2) * max(vd_s / 40 - 1, 0)  # Eq. S19a
+    vur = math.sqrt(0.038 * (vd_s**2 - vu_s**2) / ne_stat)  # Eq. S19b, N_e_stat also under cooperative splash
+    vuz_r, vux_r = vur * math.sqrt(30 / 38), vur * math.sqrt(8 / 38)  # Eq. S19c
+    h_r, vdz_r = vertical(vuz_r)
+    vd_r = (vur - B * vdz_r) / A  # Eq. S20 with R = 1
+    vdx_r = math.sqrt(vd_r**2 - vdz_r**2)
+    zb_s, zb_r = -(vs + w) * vdz_s - vs * w, -(vs + vuz_r) * vdz_r - vs * vuz_r  # Eq. S13
+    phi_s = st.phi_s
+    phi_r = st.N_e * phi_s
+    e_s, e_r = phi_s * (vdx_s - vux_s) / tau, phi_r * (vdx_r - vux_r) / tau  # Eq. S15
+    X = (3e-3 + 0.1 * (1 - math.exp(-tau * (e_s + e_r) / 0.17))) / 3e-3 if splash == "cooperative" else 1.0
+    lo, hi = sorted([(h_s, e_s), (h_r, e_r)])
+    h_eff = (e_s + e_r) / (e_s / h_s + e_r / h_r)  # Eq. S16
+
+    def tg(z):
+        if z <= lo[0]:  # both trajectories, eps-weighted hop height
+            return (e_s + e_r) * math.sqrt(max(1 - z / h_eff, 0))
+        return hi[1] * math.sqrt(max(1 - z / hi[0], 0))  # the higher trajectory alone
+
+    u_star = math.sqrt(st.s * tau)
+
+    def rhs(z, u):  # Eq. M2c, kappa = 0.4, z0 = 1/30
+        r = 1 - tg(z)
+        return [u_star / 0.4 / (z + 1 / 30) * math.copysign(math.sqrt(abs(r)), r)]
+
+    zz = sorted([zb_s, zb_r])
+    u = dict(zip(zz, solve_ivp(rhs, (0, zz[1]), [0.0], t_eval=zz, rtol=1e-11, atol=1e-12).y[0]))
+    out = {}
+    Q = 0.0
+    for who, vux, vuz, vdz, vdx, zb, phi in (("s", vux_s, w, vdz_s, vdx_s, zb_s, phi_s),
+                                             ("r", vux_r, vuz_r, vdz_r, vdx_r, zb_r, phi_r)):
+        c = (vuz - vdz) / (vs + vuz)
+        out[who] = (vux + c * (u[zb] - vux) - vdx) / vdx  # Eq. S12b closes the hop in this wind
+        t = np.linspace(0, vuz - vdz, 4001)  # Eq. M2b in the frozen wind u(zbar), integrated numerically
+        Q += phi * np.trapezoid(u[zb] - (u[zb] - vux) * np.exp(-t / vs), t)
+    return out, X, ne_stat, Q
+
+
+@pytest.mark.parametrize("splash", ["static", "cooperative"])
+@pytest.mark.parametrize("v_s, k", [(10**1.5, 4), (1000.0, 5)])
+def test_states_satisfy_the_paper_equations_written_afresh(splash, v_s, k):
+    """Every returned state (both labels; a fold case and a no-jump case, tau = 3 tau_t) satisfies the paper's
+    equations recomputed without the package's trajectory, splash and wind code: measured residuals ~1e-10."""
+    s = 4**k * v_s**2 / 10
+    for st in solve(s, v_s, 3 * thresholds(s, v_s)["tau_t_sat"], splash):
+        assert st.converged
+        res, X, ne_stat, Q = _paper_state(st, splash)
+        assert abs(res["s"]) < 1e-8 and abs(res["r"]) < 1e-8
+        assert X == pytest.approx(st.Ne_ratio, rel=1e-8) and ne_stat == pytest.approx(st.N_e_stat, rel=1e-10)
+        assert Q == pytest.approx(st.Q, rel=1e-6)
+
+
 def test_no_spurious_repton_faster_than_its_salton():
     for st in solve(4e6, 1000.0, 3 * thresholds(4e6, 1000.0)["tau_t_sat"]):
         assert st.v_up_r < st.v_down_s and st.v_down_s > 40.117
