@@ -114,33 +114,40 @@ class ProfileAccumulator:
             return np.clip(k, -1, self.nbins)
         return np.searchsorted(e, z, side="right") - 1
 
-    def add_frame(self, z, radius, v, *, nframes: int = 1) -> None:
+    def add_frame(self, z, radius, v, *, nframes: int = 1, volume=None) -> None:
         """Add grains of ``nframes`` frames (concatenated arrays are fine).
 
         ``z``: centre heights (N,) in d; ``radius``: (N,) or scalar, in d; ``v``: velocities (N, 3) [v_x, v_y, v_z]
-        or (N, 2) [v_x, v_z], in sqrt(g d).
+        or (N, 2) [v_x, v_z], or a tuple (v_x, v_y, v_z) of (N,) arrays, in sqrt(g d). ``volume``: the grains'
+        volumes (N,) if the caller has them already (else 4/3 pi r^3).
         """
         z = np.asarray(z, dtype=float).ravel()
-        v = np.asarray(v, dtype=float)
-        if v.ndim != 2 or v.shape[0] != z.size or v.shape[1] not in (2, 3):
-            raise ValueError(f"v must be (N, 3) or (N, 2) for N={z.size} heights, got shape {v.shape}")
-        if v.shape[1] == 2:
-            v = np.column_stack([v[:, 0], np.zeros(z.size), v[:, 1]])
-        vol = np.broadcast_to(sphere_volume(radius), z.shape)
+        if isinstance(v, tuple):
+            if len(v) != 3:
+                raise ValueError(f"v as a tuple must be (v_x, v_y, v_z), got {len(v)} arrays")
+            vx, vy, vz = (np.asarray(c, dtype=float).ravel() for c in v)
+            if not (vx.size == vy.size == vz.size == z.size):
+                raise ValueError(f"v_x, v_y, v_z must have N={z.size} values each, got {vx.size}, {vy.size}, {vz.size}")
+        else:
+            v = np.asarray(v, dtype=float)
+            if v.ndim != 2 or v.shape[0] != z.size or v.shape[1] not in (2, 3):
+                raise ValueError(f"v must be (N, 3) or (N, 2) for N={z.size} heights, got shape {v.shape}")
+            vx, vz = v[:, 0], v[:, -1]
+            vy = v[:, 1] if v.shape[1] == 3 else np.zeros(z.size)
+        vol = np.broadcast_to(sphere_volume(radius) if volume is None else np.asarray(volume, float), z.shape)
         k = self._bin(z)
         inside = (k >= 0) & (k < self.nbins)
         nin = int(np.count_nonzero(inside))
         self.outside += int(z.size - nin)
         if nin < z.size:
-            k, vol, v = k[inside], vol[inside], v[inside]
-        vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+            k, vol, vx, vy, vz = (a[inside] for a in (k, vol, vx, vy, vz))
         nb = self.nbins
         s = self.sums
         s[_F["n"]] += np.bincount(k, minlength=nb)
-        wx = vol * vx
+        wx, wy, wz = vol * vx, vol * vy, vol * vz
         for name, w in (
-            ("vol", vol), ("vx", wx), ("vy", vol * vy), ("vz", vol * vz),
-            ("vxvx", wx * vx), ("vyvy", vol * vy * vy), ("vzvz", vol * vz * vz), ("vxvz", wx * vz),
+            ("vol", vol), ("vx", wx), ("vy", wy), ("vz", wz),
+            ("vxvx", wx * vx), ("vyvy", wy * vy), ("vzvz", wz * vz), ("vxvz", wx * vz),
         ):  # Eq. S3 numerators and the Eq. S4 volume sum
             s[_F[name]] += np.bincount(k, weights=w, minlength=nb)
         self.nframes += int(nframes)

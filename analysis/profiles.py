@@ -86,9 +86,10 @@ class ProfileAnalysis(AnalysisBase):
         y = d.get("y")
         for k, info in enumerate(batch.frames):
             self._check_area(info, None if y is None else y[batch.rows(k)])
-        v = np.column_stack([d["vx"], d.get("vy", np.zeros_like(d["vx"])), d["vz"]])
-        self.acc.add_frame(d["z"], d["radius"], v, nframes=len(batch))
-        w = sphere_volume(d["radius"]) * np.asarray(d["vx"], float)
+        vol = sphere_volume(d["radius"])
+        v = (d["vx"], d.get("vy", np.zeros_like(d["vx"])), d["vz"])
+        self.acc.add_frame(d["z"], d["radius"], v, nframes=len(batch), volume=vol)
+        w = vol * np.asarray(d["vx"], float)
         for k, info in enumerate(batch.frames):  # Eq. S5 per frame, as transport_rate does
             self._q.append((info.step, info.time, float(np.sum(w[batch.rows(k)]) / self.acc.area)))
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import io
 import mmap
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 import os
 import re
 import warnings
@@ -111,6 +113,17 @@ def batches_of(frames: Iterable[Frame], infos: Sequence[FrameInfo], max_lines: i
 
 
 _ITEM = b"ITEM:"
+_FRAME_START = b"ITEM: TIMESTEP"  # LAMMPS and LIGGGHTS begin every frame with it
+
+
+def _newline_offsets(mm, chunk: int = 1 << 26) -> np.ndarray:
+    """Byte offsets of every newline of a mapped file (int64), found in 64 MB pieces by numpy."""
+    view = np.frombuffer(mm, dtype=np.uint8)
+    try:
+        parts = [np.flatnonzero(view[a:a + chunk] == 10) + a for a in range(0, view.size, chunk)]
+    finally:
+        del view  # the mmap cannot close while a view exports its buffer
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
 class DumpIndex:
@@ -151,6 +164,8 @@ class DumpIndex:
             if q < 0:
                 return None, size  # unterminated: a truncated write
             return mm[p:q], q + 1
+
+        newlines = _newline_offsets(mm)
 
         while pos < size:
             head: dict = {}
@@ -201,14 +216,21 @@ class DumpIndex:
                 self.report.append(f"skipped a truncated last frame at byte {frame_start} (header incomplete)")
                 return
             start = pos
-            nxt_item = mm.find(_ITEM, start)
-            end = size if nxt_item < 0 else nxt_item
-            nlines = mm[start:end].count(b"\n")
-            unterminated = end == size and end > start and mm[end - 1:end] != b"\n"
             missing = [k for k in ("step", "n", "bounds") if k not in head]
             if missing:
                 raise DumpError(f"{path}: frame at byte {frame_start} lacks {missing} in its header")
             n = head["n"]
+            # The header's count of lines ends at the next frame's first line or at the end of the file: then the
+            # frame is complete (one lookup in the newline index). Otherwise search and count, for the message.
+            k = int(np.searchsorted(newlines, start)) + n - 1
+            end = start if n == 0 else (int(newlines[k]) + 1 if 0 <= k < newlines.size else -1)
+            if end >= 0 and (end == size or mm[end:end + len(_FRAME_START)] == _FRAME_START):
+                nlines, unterminated = n, False
+            else:
+                nxt_item = mm.find(_ITEM, start)
+                end = size if nxt_item < 0 else nxt_item
+                nlines = mm[start:end].count(b"\n")
+                unterminated = end == size and end > start and mm[end - 1:end] != b"\n"
             if unterminated or nlines != n:
                 if end == size and (unterminated or nlines < n):
                     self.report.append(f"skipped truncated last frame (step {head['step']}: "
@@ -348,13 +370,16 @@ class FastDumpReader:
     backend = "fast"
 
     def __init__(self, path, need=("z", "radius", "vx", "vz"), want=("id", "y", "vy"), radius: float | None = None,
-                 dtype=np.float64, batch_lines: int = 500_000):
+                 dtype=np.float64, batch_lines: int = 100_000, threads: int = 2):
         self.index = DumpIndex(path, "atoms")
         self.path = self.index.path
         self.need, self.want = tuple(need), tuple(want)
         self.radius = radius
         self.dtype = np.dtype(dtype)
         self.batch_lines = int(batch_lines)
+        if not (isinstance(threads, int) and threads >= 1):
+            raise ValueError(f"threads={threads!r}: give the number of parser threads, >= 1")
+        self.threads = threads  # pandas' C parser releases the GIL for much of its work: batches parse side by side
 
     @property
     def report(self) -> list[str]:
@@ -365,8 +390,19 @@ class FastDumpReader:
         infos = self.index.frames if infos is None else list(infos)
         for path, group in _by_file(infos):
             with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-                for batch in _batches(group, self.batch_lines):
-                    yield self._parse(mm, batch)
+                if self.threads == 1:
+                    for batch in _batches(group, self.batch_lines):
+                        yield self._parse(mm, batch)
+                    continue
+                # at most `threads` batches parsed ahead of the consumer (memory stays bounded on large dumps)
+                with ThreadPoolExecutor(self.threads) as pool:
+                    ahead: deque = deque()
+                    for batch in _batches(group, self.batch_lines):
+                        ahead.append(pool.submit(self._parse, mm, batch))
+                        if len(ahead) > self.threads:
+                            yield ahead.popleft().result()
+                    while ahead:
+                        yield ahead.popleft().result()
 
     def frames(self, infos: Sequence[FrameInfo] | None = None) -> Iterator[Frame]:
         for b in self.batches(infos):
