@@ -49,6 +49,7 @@ class FrameInfo:
     tilt: tuple[float, float, float] | None = None
     path: str = ""  # file holding the frame
     findex: int = 0  # position of the frame within its file
+    checked: bool = True  # its line count was checked against n (else: check_lines before use)
 
     @property
     def area(self) -> float:
@@ -126,13 +127,51 @@ def _newline_offsets(mm, chunk: int = 1 << 26) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
+def _next_item(mm, pos: int) -> int:
+    """Offset of the next ``ITEM:`` at or after ``pos``, -1 if none: a one-byte search (memchr) for 'I', which data
+    lines do not hold, then a comparison; several times faster than searching the five bytes."""
+    while True:
+        q = mm.find(b"I", pos)
+        if q < 0 or mm[q:q + len(_ITEM)] == _ITEM:
+            return q
+        pos = q + 1
+
+
+def _end_by_count(newlines: np.ndarray | None, start: int, n: int) -> int:
+    """Offset after the n-th line from ``start`` by the newline index, -1 if the file has fewer lines (or no index)."""
+    if newlines is None:
+        return -1
+    if n == 0:
+        return start
+    k = int(np.searchsorted(newlines, start)) + n - 1
+    return int(newlines[k]) + 1 if k < newlines.size else -1
+
+
+def check_lines(mm, f: "FrameInfo") -> None:
+    """The check a deferred index left to the parser: the frame's data block holds exactly its header's count."""
+    if f.checked:
+        return
+    block = np.frombuffer(mm, dtype=np.uint8, count=f.end - f.start, offset=f.start)
+    nlines = int(np.count_nonzero(block == 10))
+    del block
+    if nlines != f.n:
+        raise DumpError(f"{f.path}: frame at step {f.step} has {nlines} data lines but its header says {f.n}: the "
+                        f"file is corrupt (interrupted write in the middle, or files concatenated); cut it before "
+                        f"this frame")
+
+
 class DumpIndex:
     """Index of the frames of a LAMMPS/LIGGGHTS text dump (``kind='atoms'`` for dump custom/atom, ``'entries'`` for
-    dump local). ``frames`` lists complete frames; ``report`` lists what was skipped or repaired, in words."""
+    dump local). ``frames`` lists complete frames; ``report`` lists what was skipped or repaired, in words.
 
-    def __init__(self, path, kind: str = "atoms"):
+    ``defer_counts``: the line count of each frame but the last of a file is checked by whoever parses the frame
+    (:func:`check_lines`, done by the fast reader in its parser threads) instead of here: the index then touches
+    only the headers (a frame's end is the next ``ITEM:``), and the one pass over the data happens in parallel."""
+
+    def __init__(self, path, kind: str = "atoms", defer_counts: bool = False):
         if kind not in ("atoms", "entries"):
             raise ValueError(f"kind={kind!r}: use 'atoms' (dump custom) or 'entries' (dump local)")
+        self.defer_counts = bool(defer_counts)
         self.paths = expand_paths(path)
         self.path = self.paths[0] if len(self.paths) == 1 else f"{self.paths[0]} (+{len(self.paths) - 1} files)"
         self.kind = kind
@@ -165,7 +204,7 @@ class DumpIndex:
                 return None, size  # unterminated: a truncated write
             return mm[p:q], q + 1
 
-        newlines = _newline_offsets(mm)
+        newlines = None if self.defer_counts else _newline_offsets(mm)
 
         while pos < size:
             head: dict = {}
@@ -220,14 +259,18 @@ class DumpIndex:
             if missing:
                 raise DumpError(f"{path}: frame at byte {frame_start} lacks {missing} in its header")
             n = head["n"]
-            # The header's count of lines ends at the next frame's first line or at the end of the file: then the
-            # frame is complete (one lookup in the newline index). Otherwise search and count, for the message.
-            k = int(np.searchsorted(newlines, start)) + n - 1
-            end = start if n == 0 else (int(newlines[k]) + 1 if 0 <= k < newlines.size else -1)
-            if end >= 0 and (end == size or mm[end:end + len(_FRAME_START)] == _FRAME_START):
+            # Deferred counts: a frame ends at the next ITEM: and the parser counts its lines. Otherwise: the
+            # header's count of lines ends at the next frame's first line or at the end of the file, then the frame
+            # is complete (one lookup in the newline index); if not, search and count, for the message.
+            checked = True
+            nxt_item = _next_item(mm, start) if newlines is None else -1
+            end = nxt_item if nxt_item >= 0 else _end_by_count(newlines, start, n)
+            if nxt_item >= 0:  # deferred: not the file's last frame, counted where it is parsed
+                nlines, unterminated, checked = n, False, False
+            elif end >= 0 and (end == size or mm[end:end + len(_FRAME_START)] == _FRAME_START):
                 nlines, unterminated = n, False
             else:
-                nxt_item = mm.find(_ITEM, start)
+                nxt_item = _next_item(mm, start)
                 end = size if nxt_item < 0 else nxt_item
                 nlines = mm[start:end].count(b"\n")
                 unterminated = end == size and end > start and mm[end - 1:end] != b"\n"
@@ -241,7 +284,7 @@ class DumpIndex:
                                 f"concatenated); cut it before this frame")
             box, tilt = _orthogonal_box(head["bounds"])
             self.frames.append(FrameInfo(len(self.frames), head["step"], n, box, head["columns"], start, end,
-                                         head.get("time"), tilt, path, nfile))
+                                         head.get("time"), tilt, path, nfile, checked))
             nfile += 1
             pos = end
 
@@ -371,7 +414,7 @@ class FastDumpReader:
 
     def __init__(self, path, need=("z", "radius", "vx", "vz"), want=("id", "y", "vy"), radius: float | None = None,
                  dtype=np.float64, batch_lines: int = 100_000, threads: int = 2):
-        self.index = DumpIndex(path, "atoms")
+        self.index = DumpIndex(path, "atoms", defer_counts=True)  # counts checked in _parse, on the threads
         self.path = self.index.path
         self.need, self.want = tuple(need), tuple(want)
         self.radius = radius
@@ -420,6 +463,8 @@ class FastDumpReader:
         m = atom_columns(cols, self.need, self.path, self.radius)
         wanted = [c for c in dict.fromkeys((*self.need, *self.want)) if c in m]
         src = sorted({m[c][0] for c in wanted}, key=cols.index)
+        for f in batch:
+            check_lines(mm, f)
         buf = b"".join(mm[f.start:f.end] for f in batch)
         df = pd.read_csv(io.BytesIO(buf), sep=_sep_for(buf[:4096]), header=None, usecols=[cols.index(c) for c in src],
                          names=None, engine="c")

@@ -88,6 +88,8 @@ def test_frame_with_wrong_atom_count_in_the_middle_fails(tmp_path):
     p.write_text("".join(lines))
     with pytest.raises(DumpError, match="data lines but its header says 200"):
         DumpIndex(p)
+    with pytest.raises(DumpError, match="data lines but its header says 200"):  # counted in the parser threads
+        profile(p)
 
 
 def test_changed_atom_count_fast_ok_mdanalysis_refused(tmp_path):

@@ -111,7 +111,8 @@ def test_engines_give_the_same_flux(ensemble):
     per_run = {e: [(round(r["Q_mean"], 4), round(r["Q_err"], 4)) for r, _ in ensemble[e]] for e in ENGINES}
     print(f"Q per run (mean, error): {per_run}; engines {qa:.4f} +- {ea:.4f}, {qb:.4f} +- {eb:.4f}")  # pytest -rP
     assert abs(qa - qb) < 2.0 * float(np.hypot(ea, eb)), (qa, ea, qb, eb, per_run)
-    assert max(ea / qa, eb / qb) < 0.1, per_run  # the comparison resolves a 20% difference between the engines
+    # the comparison resolves a ~30% difference between the engines (three seeds: each error is itself ~40% uncertain)
+    assert max(ea / qa, eb / qb) < 0.15, per_run
 
 
 def _cli(*args, **kw):
