@@ -24,3 +24,21 @@ def test_mean_error_of_ar1_series(a):
 def test_mean_error_degenerate_inputs():
     assert np.isnan(mean_error(np.array([1.0, 2.0]), 0.5)[1])
     assert mean_error(np.full(10, 3.0), 0.5)[:2] == (3.0, 0.0)
+
+
+def test_runs_started_together_share_one_bed(tmp_path):
+    """Two runs asking for the same bed at once: one makes it, the other waits on the lock and reuses it (before the
+    lock, the second removed the first's partial directory and both failed)."""
+    import json
+    from concurrent.futures import ThreadPoolExecutor
+
+    from aeolian.dem.bed import prepare_bed
+    from aeolian.scene import resolve
+
+    scene = resolve("smoke").with_overrides({"domain.Lx": 20.0, "domain.bed_depth": 4.0})
+    with ThreadPoolExecutor(2) as pool:
+        beds = list(pool.map(lambda _: prepare_bed(scene, "lammps", tmp_path), range(2)))
+    assert beds[0] == beds[1] and (beds[0] / "bed.data").exists()
+    made = json.loads((beds[0] / "bed.json").read_text())
+    assert made["n_glued"] > 0 and not beds[0].with_name(beds[0].name + ".partial").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([beds[0].name, beds[0].name + ".lock"])

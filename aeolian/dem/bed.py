@@ -3,11 +3,13 @@
 ``prepare_bed(scene, engine, beds_root)`` renders the lattice and the bed deck into ``beds_root/<engine>-<hash>/``
 (the hash covers the bed-relevant scene keys, :meth:`Scene.bed_keys`), runs it on the engine in a child process and
 leaves ``bed.data`` (the settled bed, glued layer = type 2) and ``bed.json`` (keys, hash, engine, grain counts) only
-when it succeeded. An existing complete bed directory is reused as it is.
+when it succeeded. An existing complete bed directory is reused as it is. Runs started side by side on the same bed
+take turns through a lock file next to it: the first makes the bed, the others wait and reuse it.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
@@ -27,13 +29,22 @@ def is_complete(path: Path) -> bool:
 
 def prepare_bed(scene: Scene, engine: str, root: str | Path, *, force: bool = False, timeout: float | None = None) -> Path:
     """The directory of the settled bed for `scene` on `engine` under `root` (made if missing). Returns the path."""
-    from aeolian.engines import run_in_process
-
     if engine not in decks.ENGINES:
         raise ValueError(f"engine {engine!r} is not known; use one of {list(decks.ENGINES)}")
     final = bed_dir(scene, engine, root)
     if is_complete(final) and not force:
         return final
+    final.parent.mkdir(parents=True, exist_ok=True)
+    with open(final.with_name(final.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes, also if this process dies
+        if is_complete(final) and not force:  # made by another run while this one waited
+            return final
+        return _make_bed(scene, engine, final, timeout)
+
+
+def _make_bed(scene: Scene, engine: str, final: Path, timeout: float | None) -> Path:
+    from aeolian.engines import run_in_process
+
     tmp = final.with_name(final.name + ".partial")
     if tmp.exists():
         shutil.rmtree(tmp)
