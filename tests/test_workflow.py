@@ -19,7 +19,7 @@ SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 CONFIGS = ROOT / "workflow" / "config"
 SMOKE_SWEEP = CONFIGS / "sweeps" / "smoke.tsv"
 FIGURES = ["fig1", "fig2", "fig3", "fig4", "figS1", "figS2", "figS3"]
-BEDS = {"smoke": 1, "quick": 3, "paper": 2}  # shared beds per config (see test_dry_run)
+BEDS = {"smoke": 1, "quick": 4, "paper": 2}  # shared beds per config (see test_dry_run)
 
 
 def snakemake(workdir: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -50,8 +50,8 @@ def test_dry_run(tmp_path, name):
     sweep = pd.read_csv(CONFIGS / "sweeps" / f"{name}.tsv", sep="\t")
     # one run and one analysis per row; one job per figure
     assert jobs["dem_run"] == len(sweep) and jobs["analyze_run"] == len(sweep)
-    # beds are shared: one per engine and set of bed keys (quick: LAMMPS, LIGGGHTS, and the s >= 1e5 band of
-    # dem.overrides with its own box top and bed depth), never one per run
+    # beds are shared: one per engine and set of bed keys (quick: LAMMPS, LIGGGHTS, the s >= 1e5 band of
+    # dem.overrides with its own box top and bed depth, and the deep bed of its strong-wind band), never one per run
     assert jobs["dem_bed"] == BEDS[name]
     for fig in FIGURES:
         assert jobs[fig] == 1
@@ -95,6 +95,18 @@ def test_dumps_only_for_the_creep_runs(tmp_path):
         assert "fluid.s=2000 " in cmd and "wind.closure=mixing_length" in cmd and "_engine~lammps_" in cmd
     for cmd in scenes:
         assert ("outputs.atoms.every=0.0" in cmd) == ("outputs.contacts.every=0.0" in cmd)
+
+
+def test_override_bands_select_by_s_and_tau(tmp_path):
+    """quick's strong-wind band (s = 200, tau >= 0.2) deepens the bed of that run only, the s >= 1e5 band thins its
+    runs' beds, every other run keeps the base scene's."""
+    proc = snakemake(tmp_path, "-n", "-p", "--configfile", str(CONFIGS / "quick.yaml"))
+    scenes = [line for line in proc.stdout.splitlines() if "aeolian dem scene" in line]
+    deep = [c for c in scenes if "domain.bed_depth=20.0" in c]
+    assert len(deep) == 1 and "fluid.s=200 " in deep[0] and "fluid.tau=0.25 " in deep[0]
+    thin = [c for c in scenes if "domain.bed_depth=6.0" in c]
+    assert len(thin) == 4 and all("fluid.s=200000 " in c for c in thin)
+    assert sum("domain.bed_depth" in c for c in scenes) == 5
 
 
 def test_every_rule_declares_threads_memory_runtime():

@@ -87,7 +87,7 @@ properties:
       overrides:
         type: array
         default: []
-        description: scene keys set for the runs whose s lies in [s_min, s_max] (e.g. a higher top and launch for high s)
+        description: scene keys set for the runs whose s lies in [s_min, s_max] and tau in [tau_min, tau_max] (e.g. a higher top and launch for high s, a deeper bed for a strong wind)
         items:
           type: object
           additionalProperties: false
@@ -95,6 +95,8 @@ properties:
           properties:
             s_min: {type: number, default: 0}
             s_max: {type: number, default: 1.0e+300}
+            tau_min: {type: number, default: 0}
+            tau_max: {type: number, default: 1.0e+300}
             set:
               type: object
               additionalProperties:

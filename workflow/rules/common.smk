@@ -136,10 +136,11 @@ CLOSURES = {"rc7": "mixing_length", "rough": "fully_rough"}
 
 
 def scene_overrides(row):
-    """Scene keys of one sweep row: global `dem.set`, the `dem.overrides` matching its s, the row, the outputs."""
+    """Scene keys of one sweep row: global `dem.set`, the `dem.overrides` matching its s and tau, the row, the
+    outputs."""
     sets = dict(DEMCFG["set"])
     for band in DEMCFG["overrides"]:
-        if band["s_min"] <= float(row["s"]) <= band["s_max"]:
+        if band["s_min"] <= float(row["s"]) <= band["s_max"] and band["tau_min"] <= float(row["tau"]) <= band["tau_max"]:
             sets.update(band["set"])
     for col, key in SCENE_KEYS.items():
         sets[key] = CLOSURES.get(row[col], row[col]) if col == "closure" else row[col]
