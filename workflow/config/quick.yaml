@@ -4,7 +4,7 @@
 # s = 2000 also the fully rough closure and LIGGGHTS with the Kamath drag law), and s = 2e5 at tau = 0.1 started from
 # launched grains and from rest (undersaturated state, Fig. 4b; from rest, no grain moved at tau <= 0.05 in 150-300
 # time units: the fluid-entrainment threshold lies far above the impact threshold). One strong-wind creep point,
-# s = 200 at tau = 0.25 on a 20 d bed (tau_g(0) ~ 0.25; a 10 d bed erodes there), gives the Eq. M4 fit of Fig. 3d a
+# s = 200 at tau = 0.25 on a 20 d bed (tau_g(0) ~ 0.25; a 10 d bed eroded at tau = 0.3), gives the Eq. M4 fit of Fig. 3d a
 # point near its saturation (a probe measured phi(0) = 0.072, the paper's constants give 0.080); stronger winds turn
 # the bed into a sheet flow with no Eq. S10 surface (s = 200 at tau = 0.4, s = 2000 from tau = 0.15).
 # Quasi-2D, Delta_x = 60 (~620 grains). Cost measured on the shared 2 cores: a coupled LAMMPS run takes 0.6 ms per
