@@ -87,12 +87,12 @@ def fit_splash(taug0, phi0, phi0_err=None, p0=(3e-3, 0.1, 0.17)) -> dict:
     if x.size < 4:
         raise ValueError(f"Eq. M4 fit needs at least 4 runs with finite phi0 and taug0, got {x.size}")
     popt, pcov = curve_fit(splash_law, x, y, p0=p0, sigma=sig, absolute_sigma=sig is not None,
-                           bounds=([0, 0, 1e-6], [1, 1, 10]), maxfev=20000)
+                           bounds=_M4_BOUNDS, maxfev=20000)
     err = np.sqrt(np.diag(pcov))
     res = (y - splash_law(x, *popt)) / (sig if sig is not None else 1.0)
     # The data constrain Eq. M4 only if tau_g(0) spans tau_Y: otherwise phi_f and tau_Y trade off (the fit runs to
     # a bound with errors larger than the values). Such a fit is returned, but flagged, so nobody draws it as a law.
-    at_bound = [n for n, v, lo, hi in zip(_M4, popt, (0, 0, 1e-6), (1, 1, 10)) if v <= lo * 1.001 or v >= hi * 0.999]
+    at_bound = [n for n, v, lo, hi in zip(_M4, popt, *_M4_BOUNDS) if v <= lo * 1.001 or v >= hi * 0.999]
     loose = [n for n, v, e in zip(_M4, popt, err) if not (np.isfinite(e) and e < abs(v))]
     status = "ok" if not (at_bound or loose) else (
         "unconstrained: " + ", ".join(f"{n} at its bound" for n in at_bound)
@@ -106,6 +106,7 @@ def fit_splash(taug0, phi0, phi0_err=None, p0=(3e-3, 0.1, 0.17)) -> dict:
 
 
 _M4 = ("phi_stat", "phi_f", "tau_Y")
+_M4_BOUNDS = ((0, 0, 1e-6), (1, 1, 10))  # lower, upper bounds of (phi_stat, phi_f, tau_Y) in the Eq. M4 fit
 
 
 # ---------------------------------------------------------------------- transport law, Eq. M1
