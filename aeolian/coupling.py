@@ -153,7 +153,10 @@ class Coupler:
 
     def wind_at(self, z: np.ndarray) -> np.ndarray:
         """u_x at heights z, linear between the uniform grid's edges (constant beyond its ends)."""
-        k, frac = self._cells(np.asarray(z, dtype=float))
+        return self._wind_in(*self._cells(np.asarray(z, dtype=float)))
+
+    def _wind_in(self, k: np.ndarray, frac: np.ndarray) -> np.ndarray:
+        """u_x at fraction `frac` of wind-grid cells `k` (from :meth:`_cells`), linear between the cell's edges."""
         return self.u[k] + frac * self._du[k]
 
     @property
@@ -184,7 +187,7 @@ class Coupler:
         z = x[:, 2]
         k, frac = self._cells(z)
         u_r = -v
-        u_r[:, 0] += self.u[k] + frac * self._du[k]  # u_x at the grain centre, linear between grid edges
+        u_r[:, 0] += self._wind_in(k, frac)  # u_x at the grain centre
         forces = drag_force(u_r, 2.0 * radius, self.s, self.nu, self.law)  # Eq. S1
         forces *= mobile[:, None]  # glued grains take no drag
         fx = forces[:, 0]
@@ -206,7 +209,7 @@ class Coupler:
 
     def _cells(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Wind-grid cell k of each height (clipped to the grid) and the fraction (z - z_k)/dz in [0, 1]."""
-        q = np.clip(z * (1.0 / self.dz), 0.0, self.edges.size - 1.0)
+        q = np.clip(z / self.dz, 0.0, self.edges.size - 1.0)
         k = np.minimum(q.astype(np.intp), self.edges.size - 2)
         return k, q - k
 
@@ -254,7 +257,7 @@ class Coupler:
 
     def set_bed_surface(self, z: np.ndarray, radius: np.ndarray) -> None:
         nb = self.fema.size
-        k = np.clip((z / self.dz).astype(int), 0, nb - 1)
+        k = self._cells(z)[0]
         phi = np.bincount(k, weights=4.0 / 3.0 * math.pi * radius**3, minlength=nb) / (self.area * self.dz)  # Eq. S4
         dense = np.nonzero(phi >= 0.25)[0]
         self.z_b = float(self.edges[dense[-1] + 1]) if dense.size else 0.0
