@@ -87,8 +87,7 @@ class ProfileAnalysis(AnalysisBase):
         for k, info in enumerate(batch.frames):
             self._check_area(info, None if y is None else y[batch.rows(k)])
         vol = sphere_volume(d["radius"])
-        v = (d["vx"], d.get("vy", np.zeros_like(d["vx"])), d["vz"])
-        self.acc.add_frame(d["z"], d["radius"], v, nframes=len(batch), volume=vol)
+        self.acc.add_frame(d["z"], d["radius"], _velocities(d), nframes=len(batch), volume=vol)
         w = vol * np.asarray(d["vx"], float)
         for k, info in enumerate(batch.frames):  # Eq. S5 per frame, as transport_rate does
             self._q.append((info.step, info.time, float(np.sum(w[batch.rows(k)]) / self.acc.area)))
@@ -108,8 +107,7 @@ class ProfileAnalysis(AnalysisBase):
     def _single_frame(self, frame):
         d = frame.data
         self._check_area(frame, d.get("y"))
-        v = np.column_stack([d["vx"], d.get("vy", np.zeros_like(d["vx"])), d["vz"]])
-        self.acc.add_frame(d["z"], d["radius"], v)
+        self.acc.add_frame(d["z"], d["radius"], _velocities(d))
         self._q.append((frame.step, frame.time, transport_rate(d["radius"], d["vx"], self.acc.area)))  # Eq. S5
         c = getattr(self, "_next_c", None)
         if c is not None and c.step == frame.step:
@@ -129,3 +127,8 @@ class ProfileAnalysis(AnalysisBase):
         if self.acc.outside:
             self.results.report.append(f"{self.acc.outside} grain positions (summed over frames) outside "
                                        f"[{self.acc.z_edges[0]}, {self.acc.z_edges[-1]}] were not binned")
+
+
+def _velocities(d: dict) -> tuple:
+    """(v_x, v_y, v_z) of a frame's or batch's arrays; v_y = 0 where the dump has none."""
+    return d["vx"], d.get("vy", np.zeros_like(d["vx"])), d["vz"]
