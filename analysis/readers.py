@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import io
 import mmap
-from collections import deque
-from concurrent.futures import ThreadPoolExecutor
 import os
 import re
 import warnings
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Iterable, Iterator, Sequence
 
@@ -155,9 +155,12 @@ def check_lines(mm, f: "FrameInfo") -> None:
     nlines = int(np.count_nonzero(block == 10))
     del block
     if nlines != f.n:
-        raise DumpError(f"{f.path}: frame at step {f.step} has {nlines} data lines but its header says {f.n}: the "
-                        f"file is corrupt (interrupted write in the middle, or files concatenated); cut it before "
-                        f"this frame")
+        raise _count_error(f.path, f.step, nlines, f.n)
+
+
+def _count_error(path: str, step: int, nlines: int, n: int) -> DumpError:
+    return DumpError(f"{path}: frame at step {step} has {nlines} data lines but its header says {n}: the file is "
+                     f"corrupt (interrupted write in the middle, or files concatenated); cut it before this frame")
 
 
 class DumpIndex:
@@ -263,14 +266,15 @@ class DumpIndex:
             # header's count of lines ends at the next frame's first line or at the end of the file, then the frame
             # is complete (one lookup in the newline index); if not, search and count, for the message.
             checked = True
-            nxt_item = _next_item(mm, start) if newlines is None else -1
-            end = nxt_item if nxt_item >= 0 else _end_by_count(newlines, start, n)
-            if nxt_item >= 0:  # deferred: not the file's last frame, counted where it is parsed
-                nlines, unterminated, checked = n, False, False
+            nxt_item = _next_item(mm, start) if newlines is None else None
+            end = _end_by_count(newlines, start, n)
+            if nxt_item is not None and nxt_item >= 0:  # deferred: not the file's last frame, counted when parsed
+                end, nlines, unterminated, checked = nxt_item, n, False, False
             elif end >= 0 and (end == size or mm[end:end + len(_FRAME_START)] == _FRAME_START):
                 nlines, unterminated = n, False
             else:
-                nxt_item = _next_item(mm, start)
+                if nxt_item is None:
+                    nxt_item = _next_item(mm, start)
                 end = size if nxt_item < 0 else nxt_item
                 nlines = mm[start:end].count(b"\n")
                 unterminated = end == size and end > start and mm[end - 1:end] != b"\n"
@@ -279,9 +283,7 @@ class DumpIndex:
                     self.report.append(f"skipped truncated last frame (step {head['step']}: "
                                        f"{nlines} of {n} lines)")
                     return
-                raise DumpError(f"{path}: frame at step {head['step']} has {nlines} data lines but its header "
-                                f"says {n}: the file is corrupt (interrupted write in the middle, or files "
-                                f"concatenated); cut it before this frame")
+                raise _count_error(path, head["step"], nlines, n)
             box, tilt = _orthogonal_box(head["bounds"])
             self.frames.append(FrameInfo(len(self.frames), head["step"], n, box, head["columns"], start, end,
                                          head.get("time"), tilt, path, nfile, checked))
@@ -475,7 +477,8 @@ class FastDumpReader:
                 bad = int(np.flatnonzero(np.isnan(a))[0])
                 raise DumpError(f"{self.path}: short or unreadable data line ({c} missing) in the frame holding "
                                 f"row {bad} of the batch starting at step {batch[0].step}")
-        offsets = np.cumsum([0] + [f.n for f in batch])
+        counts = [f.n for f in batch]
+        offsets = np.cumsum([0] + counts)
         conv: dict[str, np.ndarray] = {}
         for canon in wanted:  # whole batch at once: one conversion per column
             c, how = m[canon]
@@ -486,8 +489,8 @@ class FastDumpReader:
             a = a.astype(self.dtype, copy=False)
             if how == "scaled":  # fractional coordinates -> lengths, with each frame's own box
                 ax = "xyz".index(canon)
-                lo = np.repeat([f.box[ax, 0] for f in batch], [f.n for f in batch])
-                hi = np.repeat([f.box[ax, 1] for f in batch], [f.n for f in batch])
+                lo = np.repeat([f.box[ax, 0] for f in batch], counts)
+                hi = np.repeat([f.box[ax, 1] for f in batch], counts)
                 a = (lo + a * (hi - lo)).astype(self.dtype)
             conv[canon] = a / 2 if how == "half" else a
         if "radius" in self.need and "radius" not in conv:
