@@ -33,9 +33,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from aeolian import kernels
 from aeolian.scene import Scene
 
 KAPPA = 0.4
+_WEIGHT = kernels.COUPLE_PARAMS.index("weight")
 
 
 class BlowUp(RuntimeError):
@@ -77,10 +79,13 @@ class Sample:
     drag_fx: float = 0.0
     zmax: float = 0.0
 
-    def add(self, **kw):
+    def add(self, Q: float, moving: float, glued_fx: float, drag_fx: float, zmax: float) -> None:
         self.n += 1
-        for k, v in kw.items():
-            setattr(self, k, getattr(self, k) + v)
+        self.Q += Q
+        self.moving += moving
+        self.glued_fx += glued_fx
+        self.drag_fx += drag_fx
+        self.zmax += zmax
 
     def means(self) -> dict:
         n = max(self.n, 1)
@@ -111,7 +116,12 @@ class Coupler:
         # The wind is then the exact solution for the averaged tau_g, so the mean drag and the mean fluid stress
         # balance; the average also damps the wind-grain feedback (for a linear gain G of the drag on the wind, an
         # update is stable for wind_every*dt/window < 2/(1 + G)).
+        re_c, cd_inf, m = self.law
+        params = {"dz": dz, "s": self.s, "nu": self.nu, "re_c": re_c, "cd_inf": cd_inf, "m": m,
+                  "v_moving2": (0.1 * self.u_star) ** 2, "weight": 0.0, "inv_cell_volume": 1.0 / (self.area * dz)}
+        self._params = np.array([params[k] for k in kernels.COUPLE_PARAMS])
         self.weight = min(1.0, scene.coupling.every * scene.dt / scene.coupling.window)
+        self._rough = scene.wind.closure == "fully_rough"
         self.fema = np.zeros(nb)
         self.zsema = 0.0
         self.calls = 0
@@ -122,13 +132,23 @@ class Coupler:
         self.sample = Sample()
         self.failure: str | None = None
         self.profiles = profiles  # optional aeolian.profiles.ProfileAccumulator fed in-situ
-        self.profile_every_calls = 0
+        self.profile_every_calls = 0  # set with `profiles` by the runner: a frame every this many calls
         self.profile_start_step = 0
+        kernels.warm_up()  # here, not in the first call of the run's loop
         self.last_taug = np.zeros(nb + 1)
         self.z_b = 0.0
         self.z_w = 0.0  # wall of the mixing-length wind (z_b - wall_depth)
         self.wall_depth = scene.wind.wall_depth
         self.clipped = 0  # grid heights where the window-mean tau_g was clipped to [0, tau] (diagnostic)
+
+    @property
+    def weight(self) -> float:
+        """Weight of one call's drag in the moving average of the force density (every dt / window)."""
+        return float(self._params[_WEIGHT])
+
+    @weight.setter
+    def weight(self, value: float) -> None:
+        self._params[_WEIGHT] = value
 
     # ---------------------------------------------------------------- wind
     def _solve(self, taug: np.ndarray, z_s: float) -> np.ndarray:
@@ -136,18 +156,19 @@ class Coupler:
 
     def taug_profile(self) -> np.ndarray:
         """tau_g on the grid edges from the window-mean force density: int_z^top f_x dz' (sum from the top)."""
-        return np.concatenate((np.cumsum((self.fema * self.dz)[::-1])[::-1], [0.0]))
+        return kernels.stress_from_density(self.fema, self.dz, -np.inf, np.inf, -1.0, self.edges)[0]
 
     def update_wind(self) -> None:
         # The averaged tau_g is clipped to [0, tau] (a guard, counted in `clipped`): a steady wind has
         # 0 <= tau_f <= tau at every height, so u_x stays between 0 and the law of the wall even in a transient.
-        raw = self.taug_profile()
-        self.clipped += int(np.count_nonzero((raw > self.tau) | (raw < 0)))
-        taug = np.clip(raw, 0.0, self.tau)
-        if self.scene.wind.closure == "mixing_length":
+        # Mixing length: no fluid stress up to the wall z_w (tau_g = tau there): u_x = 0, l_m = 0 below it.
+        if self._rough:
+            wall = -1.0
+        else:
             self.z_w = max(0.0, self.z_b - self.wall_depth)
-            taug[self.edges <= self.z_w + 1e-9] = self.tau  # no fluid stress up to the wall: u_x = 0, l_m = 0 there
-        self.last_taug = taug
+            wall = self.z_w + 1e-9
+        self.last_taug, clipped = kernels.stress_from_density(self.fema, self.dz, 0.0, self.tau, wall, self.edges)
+        self.clipped += clipped
         self.z_s = self.zsema
         self.u = self._solve(self.last_taug, self.z_s)
 
@@ -170,37 +191,29 @@ class Coupler:
 
     # ---------------------------------------------------------------- callback
     def __call__(self, engine) -> np.ndarray:
-        # Views of the engine's arrays, read only. The callback runs every few steps, so it works on all local
-        # grains at once and masks the glued ones (type 2) by multiplication instead of gathering the mobile ones:
-        # fewer passes over memory that the engine's steps have just evicted from the caches.
-        x = np.asarray(engine.array("x"), dtype=float)
-        v = np.asarray(engine.array("v"), dtype=float)
-        radius = np.asarray(engine.array("radius"), dtype=float)
-        types = np.asarray(engine.array("type"))
-        mobile = types == 1
+        # Views of the engine's arrays, read only. One compiled call (aeolian.kernels.couple) does the guards, the
+        # drag, the force binning, its moving average and the sums of the time series: the numpy form of the same
+        # arithmetic was ~40 array passes whose fixed cost the engine's steps between two calls did not amortise,
+        # and every Python-level operation here is slow on the caches those steps have just evicted.
+        x, v = engine.array("x"), engine.array("v")
+        n = x.shape[0]
         if self.failure is not None:
-            return np.zeros((x.shape[0], 3))
-        v2 = np.einsum("ij,ij->i", v, v)
-        self._check(x, v2, engine)
+            return np.zeros((n, 3))
+        radius = engine.array("radius")
+        forces = np.empty((n, 3))
+        finite, v2max, q, moving, glued_fx, drag_fx, zmax, nmobile = kernels.couple(
+            x, v, radius, engine.array("type"), engine.array("f"), self._u, self._du, self._params, forces,
+            self.fema)  # Eq. S1 drag on every mobile grain; Eq. S5 numerator
+        self._check(finite, v2max, engine)
         if self.failure is not None:
-            return np.zeros((x.shape[0], 3))
+            return np.zeros((n, 3))
         z = x[:, 2]
-        k, frac = self._cells(z)
-        u_r = -v
-        u_r[:, 0] += self._wind_in(k, frac)  # u_x at the grain centre
-        forces = drag_force(u_r, 2.0 * radius, self.s, self.nu, self.law)  # Eq. S1
-        forces *= mobile[:, None]  # glued grains take no drag
-        fx = forces[:, 0]
-        self._store_density(k, fx, z, v2)
-        glued_fx = float(np.dot(engine.array("f")[:, 0], types == 2))  # force the glued layer takes
-        self.sample.add(Q=float(np.dot(radius**3 * mobile, v[:, 0])) * (4.0 / 3.0 * math.pi) / self.area,  # Eq. S5
-                        moving=float(np.count_nonzero((v2 > (0.1 * self.u_star) ** 2) & mobile)),
-                        glued_fx=glued_fx / self.area,
-                        drag_fx=float(fx.sum()) / self.area,
-                        zmax=float(z[mobile].max()) if mobile.any() else 0.0)
-        if self.profiles is not None and self.profile_every_calls and engine.step() >= self.profile_start_step \
-                and self.calls % self.profile_every_calls == 0:
-            self.profiles.stage_frame(z, radius, v)  # binned in groups: see ProfileAccumulator.stage_frame
+        if self._rough:
+            self.zsema += self.weight * (self.surface_zs(z, np.sqrt(np.einsum("ij,ij->i", v, v))) - self.zsema)
+        self.sample.add(q / self.area, moving, glued_fx / self.area, drag_fx / self.area, zmax if nmobile else 0.0)
+        if self.profiles is not None and self.profile_every_calls and self.calls % self.profile_every_calls == 0 \
+                and engine.step() >= self.profile_start_step:
+            self.profiles.add_frame(z, radius, v)
         self.calls += 1
         if self.calls % self.wind_calls == 0:
             self.set_bed_surface(z, radius)
@@ -213,12 +226,13 @@ class Coupler:
         k = np.minimum(q.astype(np.intp), self.edges.size - 2)
         return k, q - k
 
-    def _store_density(self, k: np.ndarray, fx: np.ndarray, z_all: np.ndarray, v2_all: np.ndarray) -> None:
-        """Fold this call's streamwise drag, binned by the wind-grid cell k of each grain, into the moving average."""
-        dens = np.bincount(k, weights=fx, minlength=self.fema.size) / (self.area * self.dz)  # force per unit volume
-        self.fema += self.weight * (dens - self.fema)
-        if self.scene.wind.closure == "fully_rough":
-            self.zsema += self.weight * (self.surface_zs(z_all, np.sqrt(v2_all)) - self.zsema)
+    def _store_density(self, fx_cells: np.ndarray, z_all: np.ndarray, v_all: np.ndarray) -> None:
+        """Fold a call's streamwise drag summed per wind-grid cell into the moving average (what kernels.couple does
+        in its pass; here for tests and callers that bin the drag themselves)."""
+        self.fema += self.weight * (fx_cells / (self.area * self.dz) - self.fema)  # force per unit volume
+        if self._rough:
+            speed = np.sqrt(np.einsum("ij,ij->i", v_all, v_all))
+            self.zsema += self.weight * (self.surface_zs(z_all, speed) - self.zsema)
 
     def surface_zs(self, z: np.ndarray, speed: np.ndarray) -> float:
         """Fully rough closure: the uppermost height below which every grain moves slower than 0.1 u*."""
@@ -226,14 +240,14 @@ class Coupler:
 
         return rough_surface_height(z, speed, self.u_star, 0.1) if z.size else 0.0
 
-    def _check(self, x: np.ndarray, v2: np.ndarray, engine) -> None:
-        """Blow-up guards on the positions and the squared speeds |v|^2 of all grains."""
-        if not (np.isfinite(v2).all() and np.isfinite(x).all()):
+    def _check(self, finite: bool, v2max: float, engine) -> None:
+        """Blow-up guards, from the kernel's scan: all positions and velocities finite, the largest |v|^2."""
+        if not finite:
             self.failure = (f"blow-up: NaN/inf in grain positions or velocities at step {engine.step()}: the contact "
                             f"integration diverged; lower time.dt (the engine runs with {engine.dt():.4g}, t_c/20 = "
                             f"{self.scene.contact.t_c / 20:.4g}) or raise contact.t_c (softer grains)")
             return
-        vmax = math.sqrt(float(v2.max())) if v2.size else 0.0
+        vmax = math.sqrt(v2max)
         if vmax > self.v_limit:
             self.failure = (f"blow-up: energy jump: a grain moves at {vmax:.3g} sqrt(g d) at step {engine.step()}, "
                             f"beyond {self.v_limit:.3g} (twice the top wind speed + 20); the contacts are under-resolved: "
@@ -256,11 +270,9 @@ class Coupler:
         return z, self.tau - float(self.last_taug[k])
 
     def set_bed_surface(self, z: np.ndarray, radius: np.ndarray) -> None:
-        nb = self.fema.size
-        k = self._cells(z)[0]
-        phi = np.bincount(k, weights=4.0 / 3.0 * math.pi * radius**3, minlength=nb) / (self.area * self.dz)  # Eq. S4
-        dense = np.nonzero(phi >= 0.25)[0]
-        self.z_b = float(self.edges[dense[-1] + 1]) if dense.size else 0.0
+        """z_b: the top edge of the highest wind-grid cell whose grain volume fraction (Eq. S4) is >= 0.25."""
+        k = kernels.top_dense_cell(z, radius, self.dz, self.fema.size, 0.25 * self.area * self.dz)
+        self.z_b = float(self.edges[k + 1]) if k >= 0 else 0.0
 
     def initialise(self, z: np.ndarray, radius: np.ndarray) -> None:
         """Start from a wind that the bed already shelters: tau_g = tau below the bed surface z_b (all the wind's
@@ -323,6 +335,4 @@ def _wind_solver(scene: Scene, edges: np.ndarray):
     idx = solve_nodes(edges, scene.domain.bed_depth + 20.0)
     zn = edges[idx]
     solver = wind.WindSolver(zn, scene.fluid.s, scene.fluid.tau, scene.nu, closure=w.closure, Rc=w.Rc, z0=w.z0)
-    if w.closure == "fully_rough":
-        return lambda taug, z_s: np.interp(edges, zn, solver.profile(taug[idx], z_s=z_s).u)
-    return lambda taug, z_s: np.interp(edges, zn, solver.profile(taug[idx]).u)
+    return lambda taug, z_s: np.interp(edges, zn, solver.velocity(taug[idx], z_s))

@@ -69,8 +69,6 @@ class ProfileAccumulator:
     nframes: int = 0  # frames of grain data
     ncontact_frames: int = 0  # frames of contact data
     outside: int = 0  # grain centres outside the grid (summed over frames), reported, not binned
-    stage_rows: int = 50_000  # stage_frame bins the staged frames once they hold this many grains
-    _staged: list = field(default_factory=list, repr=False, compare=False)  # copied frames, not yet binned
 
     def __post_init__(self):
         e = np.asarray(self.z_edges, dtype=float)
@@ -87,6 +85,7 @@ class ProfileAccumulator:
             self.contact = np.zeros((2, nb))
         dz = np.diff(e)
         self._uniform = bool(np.allclose(dz, dz[0], rtol=1e-12, atol=0))
+        self._e0, self._de = float(e[0]), float(e[1] - e[0])  # the uniform grid's origin and width
 
     # ---------------------------------------------------------------- binning
     @property
@@ -121,7 +120,9 @@ class ProfileAccumulator:
         or (N, 2) [v_x, v_z], or a tuple (v_x, v_y, v_z) of (N,) arrays, in sqrt(g d). ``volume``: the grains'
         volumes (N,) if the caller has them already (else 4/3 pi r^3).
         """
-        z = np.asarray(z, dtype=float).ravel()
+        z = np.asarray(z, dtype=float)
+        if z.ndim != 1:
+            z = z.ravel()
         if isinstance(v, tuple):
             if len(v) != 3:
                 raise ValueError(f"v as a tuple must be (v_x, v_y, v_z), got {len(v)} arrays")
@@ -134,7 +135,18 @@ class ProfileAccumulator:
                 raise ValueError(f"v must be (N, 3) or (N, 2) for N={z.size} heights, got shape {v.shape}")
             vx, vz = v[:, 0], v[:, -1]
             vy = v[:, 1] if v.shape[1] == 3 else np.zeros(z.size)
-        vol = np.broadcast_to(sphere_volume(radius) if volume is None else np.asarray(volume, float), z.shape)
+        w = np.asarray(radius if volume is None else volume, dtype=float).reshape(-1)
+        if w.size not in (1, z.size):
+            raise ValueError(f"{'radius' if volume is None else 'volume'} must be a scalar or have N={z.size} values, "
+                             f"got {w.size}")
+        if self._uniform:  # one compiled pass (aeolian.kernels): few Python calls, which are slow on cold caches
+            from aeolian import kernels  # here: numba takes ~0.3 s to import, which tables and plots need not pay
+
+            self.outside += kernels.bin_moments(z, w, volume is None, vx, vy, vz, self._e0, self._de,
+                                                self.z_edges, self.sums)
+            self.nframes += int(nframes)
+            return
+        vol = np.broadcast_to(sphere_volume(w) if volume is None else w, z.shape)
         k = self._bin(z)
         inside = (k >= 0) & (k < self.nbins)
         nin = int(np.count_nonzero(inside))
@@ -151,23 +163,6 @@ class ProfileAccumulator:
         ):  # Eq. S3 numerators and the Eq. S4 volume sum
             s[_F[name]] += np.bincount(k, weights=w, minlength=nb)
         self.nframes += int(nframes)
-
-    def stage_frame(self, z, radius, v) -> None:
-        """add_frame, deferred: copy the frame now (a few us) and bin the staged frames together once they hold
-        ``stage_rows`` grains. Binning one frame costs mostly fixed per-call overhead (~100-200 us for 1000 grains),
-        so in-situ sampling every few steps stages frames. Every method that reads or saves the sums flushes first."""
-        self._staged.append((np.array(z, dtype=float).ravel(), np.broadcast_to(np.asarray(radius, float),
-                                                                              np.shape(z)).copy(),
-                             np.array(v, dtype=float)))
-        if sum(a[0].size for a in self._staged) >= self.stage_rows:
-            self.flush()
-
-    def flush(self) -> None:
-        """Bin the staged frames."""
-        if self._staged:
-            staged, self._staged = self._staged, []
-            z, r, v = (np.concatenate(a) for a in zip(*staged))
-            self.add_frame(z, r, v, nframes=len(staged))
 
     def add_contacts(self, z1, z2, force, *, nframes: int = 1) -> None:
         """Add contacts of ``nframes`` frames: centre heights of the two grains (d) and the force on grain 1 by
@@ -219,9 +214,7 @@ class ProfileAccumulator:
 
     def merge(self, other: "ProfileAccumulator") -> "ProfileAccumulator":
         """Add the sums of ``other`` (same grid and area) into this one; returns self."""
-        self.flush()
         self._check_compatible(other)
-        other.flush()
         self.sums += other.sums
         self.contact += other.contact
         self.nframes += other.nframes
@@ -233,20 +226,17 @@ class ProfileAccumulator:
         return self.copy().merge(other)
 
     def copy(self) -> "ProfileAccumulator":
-        self.flush()
         return ProfileAccumulator(self.z_edges.copy(), self.area, self.sums.copy(), self.contact.copy(),
                                   self.nframes, self.ncontact_frames, self.outside)
 
     def reset(self) -> None:
         """Zero the sums (e.g. at the end of a transient), keeping the grid."""
-        self._staged = []
         self.sums[:] = 0.0
         self.contact[:] = 0.0
         self.nframes = self.ncontact_frames = self.outside = 0
 
     def state(self) -> dict:
         """Plain-python/numpy state for checkpoints (np.savez, pickle, json via .tolist())."""
-        self.flush()
         return {"z_edges": self.z_edges, "area": self.area, "sums": self.sums, "contact": self.contact,
                 "nframes": self.nframes, "ncontact_frames": self.ncontact_frames, "outside": self.outside}
 
@@ -277,7 +267,6 @@ class ProfileAccumulator:
         without contact data); pg = pgk + pgc, tg = tgk + tgc; q = phi vx (so Q = sum q dz, Eq. S5).
         Averages are NaN in bins no grain visited; phi and kinetic stresses are 0 there.
         """
-        self.flush()
         e = self.z_edges
         dz = np.diff(e)
         s = self.sums
@@ -308,7 +297,6 @@ class ProfileAccumulator:
 
     def transport_rate(self) -> float:
         """Q = integral phi <v_x> dz (Eq. S5), frame-averaged, over the grid (d sqrt(g d))."""
-        self.flush()
         return float(self.sums[_F["vx"]].sum() / (self.area * max(self.nframes, 1)))
 
 

@@ -178,6 +178,9 @@ _GRADED_EDGES = [0.0] + [2.0 ** (k / 2.0) for k in range(-32, 1)]  # cell fracti
 _GRADED = list(zip(_GRADED_EDGES[:-1], _GRADED_EDGES[1:]))
 
 
+_GRADED_PIECES = np.array(_GRADED)  # the same pieces as an array, for the compiled march (aeolian.kernels)
+
+
 @dataclass(frozen=True)
 class WindStatus:
     """What a :meth:`WindSolver.profile` call met. ``ok`` is False when anything was flagged; the profile is finite
@@ -228,7 +231,8 @@ class WindSolver:
         a = sqrt(|u_x|/(R_c nu)), is regular at l_m = 0, whereas dl_m/dz ~ sqrt(l_m) admits the spurious solution
         l_m = 0 (no turbulence ever) that a march in l_m would follow from l_m(z[0]) = 0. Near the wall this picks
         l_m ~ kappa^2 z^3 u*^2/(9 R_c nu^2); the first cell where the flow starts from rest is marched on a graded
-        sub-mesh (q ~ z^(3/2) there). Cost: one scalar Python loop, ~1.5-2 us per cell and substep (bench_wind.py).
+        sub-mesh (q ~ z^(3/2) there). Cost: one scalar loop, compiled by numba (aeolian.kernels.march_eq_s2;
+        interpreted it was ~1.5-2 us per cell and substep); timings in bench_wind.py.
         Accuracy against solve_ivp, one step per cell: 6e-3 u*/kappa with 40 cells over 100 d, 2e-4 with 160, 6e-6
         with 640; ``substeps=4`` gains ~100x at 40-160 cells. z0 is not used (the closure has no roughness length).
         fully_rough: closed form per cell, exact for tau_g linear between nodes (see :func:`_int_sqrt_over_w`), so
@@ -286,6 +290,14 @@ class WindSolver:
             n_bad += 1
         return WindProfile(u, self._status(int(neg.sum()), n_bad, no_flow))
 
+    def velocity(self, taug: np.ndarray, z_s: float = 0.0) -> np.ndarray:
+        """u_x on the grid, as :meth:`profile` but without its input cleaning and status: for a caller that hands
+        over a finite ``taug`` array on the grid (the coupling loop, at every wind update)."""
+        T = self.s * (self.tau - taug)  # kinematic fluid stress s tau_f = u*^2 (1 - tau_g/tau)
+        if self.closure == "mixing_length":
+            return self._march_mixing_length(T)
+        return self._fully_rough(T, float(z_s))[0]
+
     def interpolate(self, u_grid, z_query) -> np.ndarray:
         """u_x at arbitrary heights (per-grain wind speed): see :func:`interpolate`."""
         return interpolate(self.z, u_grid, z_query)
@@ -316,71 +328,13 @@ class WindSolver:
         return WindStatus(not msgs, n_neg > 0, n_neg, n_bad, no_flow, "; ".join(msgs) or "ok")
 
     def _march_mixing_length(self, T: np.ndarray) -> np.ndarray:
-        # Eq. S2 with the viscous + turbulent stress; RK4 in (u, q = sqrt(l_m)), see the class docstring.
-        sqrt, expm1 = math.sqrt, math.expm1
-        nu, nu2 = self.nu, self.nu * self.nu
-        c = 1.0 / (self.Rc * self.nu)
-        hk = 0.5 * self.kappa
-        m = self.substeps
+        # Eq. S2 with the viscous + turbulent stress; RK4 in (u, q = sqrt(l_m)), see the class docstring. Compiled
+        # (it runs at every wind update of the coupling loop) and imported here: users of the closed forms do not
+        # pay numba's start-up.
+        from aeolian import kernels
 
-        # The right-hand side (du/dz, dq/dz) is written out four times (RK4 stages) on purpose: this loop runs every
-        # coupling step and CPython function calls would double its cost.
-        #   du/dz = 2 t / (nu + sqrt(nu^2 + 4 l^2 |t|)),  l = q^2
-        #   dq/dz = (kappa/2) a (1 - e^-x)/x,  a = sqrt(|u| / (R_c nu)),  x = a q   [(1 - e^-x)/x -> 1 as x -> 0]
-        z = self.z.tolist()
-        Tl = T.tolist()
-        out = [0.0] * len(z)
-        uniform = [(k / m, (k + 1) / m) for k in range(m)]
-        u = q = 0.0
-        for i in range(len(z) - 1):
-            H = z[i + 1] - z[i]
-            t0 = Tl[i]
-            dT = Tl[i + 1] - t0
-            if u == 0.0 and q == 0.0:
-                if t0 == 0.0 and dT == 0.0:  # still fluid stays still (e.g. inside the bed)
-                    continue
-                pieces = _GRADED  # flow starting from rest: q ~ z^(3/2), resolved by RK4 only on a graded mesh
-            else:
-                pieces = uniform
-            for fa, fb in pieces:
-                h = (fb - fa) * H
-                ta = t0 + fa * dT
-                tb = t0 + fb * dT
-                tm = 0.5 * (ta + tb)
-                # stage 1
-                l = q * q
-                k1u = 2.0 * ta / (nu + sqrt(nu2 + 4.0 * l * l * abs(ta)))
-                a_ = sqrt(abs(u) * c)
-                x = a_ * q
-                k1q = hk * a_ * (-expm1(-x) / x if x > 1e-12 else 1.0)
-                # stage 2
-                u2 = u + 0.5 * h * k1u
-                q2 = q + 0.5 * h * k1q
-                l = q2 * q2
-                k2u = 2.0 * tm / (nu + sqrt(nu2 + 4.0 * l * l * abs(tm)))
-                a_ = sqrt(abs(u2) * c)
-                x = a_ * q2
-                k2q = hk * a_ * (-expm1(-x) / x if x > 1e-12 else 1.0)
-                # stage 3
-                u2 = u + 0.5 * h * k2u
-                q2 = q + 0.5 * h * k2q
-                l = q2 * q2
-                k3u = 2.0 * tm / (nu + sqrt(nu2 + 4.0 * l * l * abs(tm)))
-                a_ = sqrt(abs(u2) * c)
-                x = a_ * q2
-                k3q = hk * a_ * (-expm1(-x) / x if x > 1e-12 else 1.0)
-                # stage 4
-                u2 = u + h * k3u
-                q2 = q + h * k3q
-                l = q2 * q2
-                k4u = 2.0 * tb / (nu + sqrt(nu2 + 4.0 * l * l * abs(tb)))
-                a_ = sqrt(abs(u2) * c)
-                x = a_ * q2
-                k4q = hk * a_ * (-expm1(-x) / x if x > 1e-12 else 1.0)
-                u += h * (k1u + 2.0 * (k2u + k3u) + k4u) / 6.0
-                q += h * (k1q + 2.0 * (k2q + k3q) + k4q) / 6.0
-            out[i + 1] = u
-        return np.asarray(out)
+        return kernels.march_eq_s2(self.z, np.ascontiguousarray(T, dtype=float), self.nu, self.Rc, self.kappa,
+                                   self.substeps, _GRADED_PIECES)
 
     def _fully_rough(self, T: np.ndarray, z_s: float) -> tuple[np.ndarray, bool]:
         # l_m = kappa (z - z_s): u' = sgn(T) sqrt(|T|) / (kappa w), w = z - z_s > 0 (fully rough closure).

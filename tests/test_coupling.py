@@ -32,11 +32,83 @@ def test_grain_borne_stress_is_the_drag_above_each_height():
     c.weight = 1.0  # no averaging: the last sample
     z = np.array([12.2, 12.7, 20.1, 30.4])
     fx = np.array([0.01, 0.02, 0.03, 0.04])
-    c._store_density(c._cells(z)[0], fx, z, np.zeros(4))
+    c._store_density(np.bincount(c._cells(z)[0], weights=fx, minlength=c.fema.size), z, np.zeros((4, 3)))
     tg = c.taug_profile()
     area = sc.domain.Lx * sc.domain.Ly
     for h in (0.0, 12.5, 13.0, 25.0, 40.0):
         assert tg[int(round(h / sc.wind.dz))] == pytest.approx(fx[z >= h].sum() / area, rel=1e-12)
+
+
+class _ArrayEngine:
+    """The engine face the coupler reads, on plain arrays (no engine)."""
+
+    def __init__(self, **arrays):
+        self.arrays = arrays
+
+    def array(self, name):
+        return self.arrays[name]
+
+    def step(self):
+        return 0
+
+    def dt(self):
+        return 1e-3
+
+
+@pytest.mark.parametrize("law", [(24.0, 0.5, 2.0), (32.0, 1.0, 1.5)])
+def test_callback_equals_the_numpy_drag_binning_and_sums(law):
+    """The compiled callback pass (aeolian.kernels) against the same physics in numpy: Eq. S1 drag on the mobile
+    grains only, with u_x interpolated on the wind grid (grains below the floor and above the top clipped), the
+    per-cell streamwise drag, and the time-series sums (Eq. S5 Q, moving grains, glued force, total drag, top)."""
+    sc = resolve("smoke").with_overrides({"fluid.drag_law": list(law)})
+    c = Coupler(sc)
+    rng = np.random.default_rng(7)
+    n = 500
+    x = np.c_[rng.uniform(0, sc.domain.Lx, n), np.full(n, 0.5), rng.uniform(-1.0, sc.wind.top + 1.0, n)]
+    v = rng.normal(0.0, 2.0, (n, 3))
+    v[:5] = 0.0  # u_r = u_x(z) or 0: the viscous limit
+    r = rng.uniform(0.45, 0.55, n)
+    types = np.where(rng.random(n) < 0.2, 2, 1).astype(np.int32)
+    f = rng.normal(size=(n, 3))
+    c.weight = 1.0
+    forces = c(_ArrayEngine(x=x, v=v, radius=r, type=types, f=f))
+    z = x[:, 2]
+    k, frac = c._cells(z)
+    u_r = -v.copy()
+    u_r[:, 0] += np.interp(np.clip(z, 0, c.edges[-1]), c.edges, c.u)
+    mobile = types == 1
+    expect = drag_force(u_r, 2 * r, sc.fluid.s, sc.nu, law) * mobile[:, None]  # Eq. S1
+    np.testing.assert_allclose(forces, expect, rtol=1e-12, atol=1e-300)
+    cells = np.bincount(k, weights=expect[:, 0], minlength=c.fema.size)
+    area = sc.domain.Lx * sc.domain.Ly
+    np.testing.assert_allclose(c.fema, cells / (area * sc.wind.dz), rtol=1e-12, atol=1e-15)
+    row = c.pop_sample()
+    assert row["Q"] == pytest.approx(np.sum(4 / 3 * math.pi * r**3 * v[:, 0] * mobile) / area, rel=1e-12)
+    assert row["moving"] == np.count_nonzero(mobile & (np.linalg.norm(v, axis=1) > 0.1 * sc.u_star))
+    assert row["glued_fx"] == pytest.approx(f[types == 2, 0].sum() / area, rel=1e-12)
+    assert row["drag_fx"] == pytest.approx(expect[:, 0].sum() / area, rel=1e-12)
+    assert row["zmax"] == z[mobile].max()
+
+
+@pytest.mark.parametrize("bad, cause", [("nan", "NaN/inf"), ("fast", "energy jump")])
+def test_callback_stops_on_a_blow_up_and_leaves_the_average_alone(bad, cause):
+    sc = resolve("smoke")
+    c = Coupler(sc)
+    n = 50
+    x = np.c_[np.linspace(1, 90, n), np.full(n, 0.5), np.linspace(0.5, 30, n)]
+    v = np.ones((n, 3))
+    if bad == "nan":
+        x[17, 2] = np.nan  # a NaN height must not become a cell index
+    else:
+        v[3, 0] = 10 * c.v_limit
+    before = c.fema.copy()
+    eng = _ArrayEngine(x=x, v=v, radius=np.full(n, 0.5), type=np.ones(n, np.int32), f=np.zeros((n, 3)))
+    forces = c(eng)
+    assert cause in c.failure and "time.dt" in c.failure
+    assert np.all(forces == 0.0)
+    if bad == "nan":
+        np.testing.assert_array_equal(c.fema, before)
+    assert c.pop_sample()["samples"] == 0  # no row of diagnostics from a blown-up state
 
 
 def _one_grain(engine, scene_dict, every, t_end):
@@ -101,7 +173,7 @@ def test_moving_average_weights_and_state_round_trip():
     assert c.weight == pytest.approx(w)
     z = np.array([30.2])
     for _ in range(200):  # a constant drag: the average approaches it as 1 - (1 - w)^n
-        c._store_density(c._cells(z)[0], np.array([1.0]), z, np.zeros(1))
+        c._store_density(np.bincount(c._cells(z)[0], minlength=c.fema.size).astype(float), z, np.zeros((1, 3)))
     k = int(30.2 / sc.wind.dz)
     assert c.fema[k] == pytest.approx((1 - (1 - w) ** 200) / (sc.domain.Lx * sc.domain.Ly * sc.wind.dz), rel=1e-12)
     d = Coupler(sc)
@@ -125,8 +197,9 @@ def test_mixing_length_wall_below_the_bed_surface():
     c.set_bed_surface(zbed, np.full(zbed.size, 0.5))
     assert c.z_b == pytest.approx(10.0)
     c.weight = 1.0
-    c._store_density(c._cells(np.array([12.0]))[0], np.array([0.8 * sc.fluid.tau * area]), zbed,
-                      np.zeros(zbed.size))
+    fx_cells = np.zeros(c.fema.size)
+    fx_cells[c._cells(np.array([12.0]))[0]] = 0.8 * sc.fluid.tau * area
+    c._store_density(fx_cells, zbed, np.zeros((zbed.size, 3)))
     c.update_wind()
     z_w, tau_w = c.wall_fluid_stress()
     assert z_w == pytest.approx(10.0 - sc.wind.wall_depth)

@@ -139,21 +139,25 @@ def test_bad_grid_is_refused(bad):
         ProfileAccumulator(np.asarray(bad["z_edges"], float), bad["area"])
 
 
-def test_staged_frames_equal_frame_by_frame_binning():
-    """stage_frame (in-situ sampling) defers the binning; every reader of the sums flushes, so the profiles, the
-    checkpoint state and Q equal those of add_frame frame by frame (to summation-order rounding)."""
+def test_compiled_binning_equals_searchsorted_and_bincount():
+    """The uniform grid's compiled pass (aeolian.kernels.bin_moments) against an independent numpy binning:
+    bins [lo, hi) by searchsorted, sums by bincount. Heights on edges, below, above, NaN and inf included."""
     rng = np.random.default_rng(3)
-    edges = uniform_edges(0, 10, 0.25)
-    direct, staged = ProfileAccumulator(edges, 20.0), ProfileAccumulator(edges, 20.0, stage_rows=350)
-    for _ in range(7):  # 100 grains per frame: one flush after the 4th frame; frames 5-7 wait for a reader
-        z, r, v = rng.uniform(-1, 11, 100), rng.uniform(0.45, 0.55, 100), rng.normal(size=(100, 3))
-        direct.add_frame(z, r, v)
-        staged.stage_frame(z, r, v)
-        z[:] = -5.0  # the caller may reuse its arrays (an engine's views): staged frames are copies
-    assert staged.nframes == 4  # one flush so far
-    st = staged.state()
-    assert st["nframes"] == 7 and staged.outside == direct.outside > 0
-    np.testing.assert_allclose(st["sums"], direct.state()["sums"], rtol=1e-13, atol=1e-14)
-    np.testing.assert_allclose(staged.profiles().to_numpy(), direct.profiles().to_numpy(), rtol=1e-12, atol=1e-14)
-    staged.stage_frame(np.array([1.0]), 0.5, np.ones((1, 3)))
-    assert staged.transport_rate() == pytest.approx((direct.transport_rate() * 7 + sphere_volume(0.5) / 20.0) / 8)
+    edges = uniform_edges(-0.5, 10, 0.25)
+    z = np.concatenate([rng.uniform(-2, 12, 700), edges, edges[[0, -1]] - 1e-12, [np.nan, np.inf, -np.inf]])
+    r, v = rng.uniform(0.45, 0.55, z.size), rng.normal(size=(z.size, 3))
+    acc = ProfileAccumulator(edges, 20.0)
+    acc.add_frame(z, r, v)
+    acc.add_frame(z[:50], r[:50], v[:50])
+    zz, rr, vv = np.concatenate([z, z[:50]]), np.concatenate([r, r[:50]]), np.concatenate([v, v[:50]])
+    with np.errstate(invalid="ignore"):
+        k = np.searchsorted(edges, zz, side="right") - 1
+    inside = (k >= 0) & (k < edges.size - 1) & np.isfinite(zz)
+    k, vol, vv = k[inside], sphere_volume(rr[inside]), vv[inside]
+    nb = edges.size - 1
+    expect = [np.bincount(k, weights=w, minlength=nb) for w in (
+        np.ones(k.size), vol, vol * vv[:, 0], vol * vv[:, 1], vol * vv[:, 2], vol * vv[:, 0] ** 2,
+        vol * vv[:, 1] ** 2, vol * vv[:, 2] ** 2, vol * vv[:, 0] * vv[:, 2])]
+    np.testing.assert_allclose(acc.sums, np.array(expect), rtol=1e-12, atol=1e-14)
+    assert acc.outside == zz.size - k.size and acc.nframes == 2
+    assert acc.sums[0, 0] > 0 and acc.sums[0, -1] > 0  # the edge heights did land in the end bins

@@ -260,18 +260,23 @@ class LammpsEngine:
             self.command(f"unfix {fid}")
         self.command(f"fix {fid} {group} external pf/callback {every} 1")
         entry = {"callback": callback, "every": every, "called": False}
+        # Registered through the C library with a ctypes function of our own: the lammps module's wrapper builds three
+        # numpy arrays (ids, x, fext) from raw pointers on every call, ~20 us on caches the steps have just evicted;
+        # here the force array's view is reused while its address and nlocal stay the same.
+        entry["cfunc"] = self._lmp.FIX_EXTERNAL_CALLBACK_FUNC(self._wrap(fid, entry))  # kept alive with the entry
         self._ext[fid] = entry
-        self._lmp.set_fix_external_callback(fid, self._wrap(fid, entry))
+        self._lmp.lib.lammps_set_fix_external_callback(self._lmp.lmp, fid.encode(), entry["cfunc"], None)
 
     def _wrap(self, fid: str, entry: dict):
-        def wrapper(_caller, ntimestep, nlocal, tag, x, fext):
+        def wrapper(_caller, ntimestep, nlocal, _tag, _x, fext_ptr):
             entry["called"] = True
+            fext = self._fext_view(entry, fext_ptr, nlocal)
             if self._cb_error is not None:
                 fext[:] = 0.0
                 return
             # the setup of a run after commands calls post_force again at the step the last run ended on: keep the
-            # forces of that call (fext persists) unless atoms came or went since
-            stamp = (ntimestep, self.natoms())
+            # forces of that call (fext persists) unless atoms came or went since (nlocal: this rank's count, given)
+            stamp = (ntimestep, nlocal)
             if entry.get("stamp") == stamp:
                 return
             entry["stamp"] = stamp
@@ -282,6 +287,18 @@ class LammpsEngine:
                 self._cb_error = exc
                 self._lmp.force_timeout()
         return wrapper
+
+    @staticmethod
+    def _fext_view(entry: dict, fext_ptr, nlocal: int) -> np.ndarray:
+        """(nlocal, 3) view of fix external's force array (double **, rows contiguous), cached per address."""
+        data = ctypes.c_void_p.from_address(ctypes.cast(fext_ptr, ctypes.c_void_p).value).value if nlocal else 0
+        hit = entry.get("fext")
+        if hit is not None and hit[0] == data and hit[1] == nlocal:
+            return hit[2]
+        view = (np.frombuffer((ctypes.c_double * (3 * nlocal)).from_address(data), dtype=float).reshape(nlocal, 3)
+                if nlocal else np.zeros((0, 3)))
+        entry["fext"] = (data, nlocal, view)
+        return view
 
     def _forces(self, callback: ForceCallback, nlocal: int) -> np.ndarray:
         out = np.asarray(callback(self), dtype=float)

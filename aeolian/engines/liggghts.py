@@ -412,12 +412,26 @@ class LiggghtsEngine:
         if out.shape != (n, 3):
             raise EngineError(f"the external-force callback returned shape {out.shape}; it must return "
                               f"({n}, 3) forces for the local atoms in local order")
-        new = out * self._atom_variable("aeolian_one", entry["group"])[:, None]
+        new = out * self._in_group(entry)[:, None]
         stored = self._store_view(entry["store"])
         if not self._dirty:  # a `pre no` run kicks first with the stored f: give it the new external force
             self.array("f")[:] += new - stored
         stored[:] = new
         entry["called"] = True
+
+    def _in_group(self, entry: dict) -> np.ndarray:
+        """1.0 for the local atoms in the entry's group, else 0.0, from the per-atom group bitmask ('mask').
+
+        The group's bit is found once, from one evaluation of an atom variable on the group (the C library has no
+        group lookup); evaluating it on every call cost an allocation and a parse of the variable each time."""
+        if entry.get("bit") is None:
+            inside = self._atom_variable("aeolian_one", entry["group"])
+            mask = self.array("mask")
+            bits = [b for b in range(32) if np.array_equal((mask >> b) & 1, inside.astype(mask.dtype))]
+            if len(bits) != 1:  # ambiguous (e.g. an empty group, or one that is all atoms): evaluate every call
+                return inside
+            entry["bit"] = np.int32(1 << bits[0])
+        return ((self.array("mask") & entry["bit"]) != 0).astype(float)
 
     def run(self, nsteps: int) -> None:
         """Advance `nsteps` steps, in chunks at the external-force call steps (full setup only after commands)."""
