@@ -42,7 +42,8 @@ def register(subparsers) -> None:
     q.add_argument("--timeseries-out", default=None, metavar="CSV", help="also write Q per frame (step, time, Q)")
     q.add_argument("--jobs", type=int, default=1, metavar="N",
                    help="processes sharing the frames (default 1; not with --contacts, which go frame by frame)")
-    q.add_argument("--out", required=True, help="output CSV (written through a temporary name)")
+    q.add_argument("--out", required=True,
+                   help="output table: FILE.csv, or FILE.parquet for Parquet (written through a temporary name)")
     q.set_defaults(func=_profiles)
 
     r = sub.add_parser("run", help="observables of one DEM run directory -> SUMMARY.json",
@@ -103,7 +104,7 @@ def register(subparsers) -> None:
 def _profiles(args) -> int:
     from .profiles import ProfileAnalysis
     from .readers import ContactReader, open_dump, parse_column_map
-    from .run import write_csv
+    from .run import write_table
 
     if args.start is not None and args.start_fraction is not None:
         raise ValueError("give either --start STEP or --start-fraction F, not both")
@@ -120,9 +121,9 @@ def _profiles(args) -> int:
         tmin = int(st[0] + args.start_fraction * (st[-1] - st[0]))
     ana = ProfileAnalysis(reader, args.dz, contacts=contacts, zmin=args.zmin, zmax=args.zmax,
                           area=args.area).run(tmin=tmin, n_workers=args.jobs)
-    write_csv(ana.results.profiles, args.out)
+    write_table(ana.results.profiles, args.out)
     if args.timeseries_out:
-        write_csv(ana.results.timeseries, args.timeseries_out)
+        write_table(ana.results.timeseries, args.timeseries_out)
     for line in ana.results.report:
         print(f"note: {line}", file=sys.stderr)
     print(f"{args.out}: {len(ana.results.profiles)} bins, {ana.results.n_frames} frames"
@@ -131,22 +132,22 @@ def _profiles(args) -> int:
 
 
 def _run(args) -> int:
-    from .run import dumps_json, summarize_run, write_atomic, write_csv
+    from .run import dumps_json, summarize_run, write_atomic, write_table
 
     summary, bed = summarize_run(args.rundir, args.start_fraction, args.dz, tuple(args.skin_window))
     write_atomic(args.out, dumps_json(summary))
     if args.profiles_out and bed is not None:
-        write_csv(bed, args.profiles_out)
+        write_table(bed, args.profiles_out)
     print(f"{args.out}: Q = {summary.get('Q', float('nan')):.4g} +- {summary.get('Q_err', float('nan')):.2g}, "
           f"z_bed = {summary.get('z_bed', float('nan')):.3g}, lambda = {summary.get('lambda', float('nan')):.3g}")
     return 0
 
 
 def _collect(args) -> int:
-    from .run import collect, write_csv
+    from .run import collect, write_table
 
     df = collect(args.summaries)
-    write_csv(df, args.out)
+    write_table(df, args.out)
     print(f"{args.out}: {len(df)} runs")
     return 0
 
@@ -190,7 +191,7 @@ def _sibling_tau(path: Path):
 
 def _fit_rheology(args) -> int:
     from .fits import fit_rheology, rheology_mu, rheology_points
-    from .run import dumps_json, write_atomic, write_csv
+    from .run import dumps_json, write_atomic, write_table
 
     pts = []
     for p in args.profiles:
@@ -206,7 +207,7 @@ def _fit_rheology(args) -> int:
     fit["points"] = points.drop(columns=["source"]).to_dict(orient="records")
     write_atomic(args.out, dumps_json(fit))
     if args.points_out:
-        write_csv(points, args.points_out)
+        write_table(points, args.points_out)
     print(f"{args.out}: {fit['form']}: A = {fit['A']:.3g}, alpha = {fit['alpha']:.3g} +- {fit['alpha_err']:.2g}, "
           f"beta = {fit['beta']:.3g} +- {fit['beta_err']:.2g} ({fit['npoints']} points)")
     return 0
@@ -214,7 +215,7 @@ def _fit_rheology(args) -> int:
 
 def _fit_transport(args) -> int:
     from .fits import fit_transport
-    from .run import dumps_json, write_atomic, write_csv
+    from .run import dumps_json, write_atomic, write_table
 
     runs = pd.read_csv(args.runs)
     if args.group:
@@ -233,9 +234,9 @@ def _fit_transport(args) -> int:
     if str(args.out).endswith(".json"):
         write_atomic(args.out, dumps_json({"equation": "M1", "groups": fits.to_dict(orient="records")}))
     else:
-        write_csv(fits, args.out)
+        write_table(fits, args.out)
     if args.collapse_out:
-        write_csv(collapse, args.collapse_out)
+        write_table(collapse, args.collapse_out)
     print(f"{args.out}: {int((~few).sum())} of {len(fits)} groups fitted")
     return 0
 

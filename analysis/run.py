@@ -24,11 +24,16 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
     os.replace(tmp, path)
 
 
-def write_csv(df: pd.DataFrame, path: str | os.PathLike) -> None:
+def write_table(df: pd.DataFrame, path: str | os.PathLike) -> None:
+    """Write `df` as Parquet (suffix .parquet, through pyarrow) or CSV (any other suffix), through a temporary name:
+    a crash leaves no partial file under the final name."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    df.to_csv(tmp, index=False)
+    if path.suffix == ".parquet":
+        df.to_parquet(tmp, index=False)
+    else:
+        df.to_csv(tmp, index=False)
     os.replace(tmp, path)
 
 

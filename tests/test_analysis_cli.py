@@ -96,6 +96,12 @@ def test_profiles_command_and_rheology_from_dumps(tmp_path):
     # no contacts given: contact stresses are NaN, never a silent zero
     assert prof["pgc"].isna().all()
     assert main(["analyze", "fit-rheology", str(out), "--out", str(tmp_path / "r.json")]) == 2
+    # the same table as Parquet
+    pq = tmp_path / "prof.parquet"
+    assert main(["analyze", "profiles", "--atoms", str(tmp_path / "a.dump"), "--dz", "0.5", "--zmin", "0",
+                 "--zmax", "10", "--out", str(pq)]) == 0
+    pd.testing.assert_frame_equal(pd.read_parquet(pq), prof, check_exact=False, rtol=1e-12)
+    assert not list(tmp_path.glob("*.tmp"))
 
 
 @pytest.mark.parametrize("args, msg", [
