@@ -406,6 +406,20 @@ def _sep_for(sample: bytes) -> str:
     return r"\s+" if (b"  " in line.rstrip() or b"\t" in line or line.startswith(b" ")) else " "
 
 
+def _parse_columns(buf: bytes, usecols: list[int], names: list[str], path, step) -> dict[str, np.ndarray]:
+    """The columns `usecols` (named `names`) of the data lines in `buf`, as numpy arrays, through pandas' C parser
+    (a single space for LAMMPS' own lines, a whitespace regex for padded or tab-separated files). pyarrow's
+    multi-threaded CSV reader was tried here: no faster inside the reader's two parser threads (61.5 against 64 ms
+    for 2e5 lines)."""
+    df = pd.read_csv(io.BytesIO(buf), sep=_sep_for(buf[:4096]), header=None, usecols=usecols, names=None, engine="c")
+    df.columns = names
+    text = [c for c in names if df[c].dtype.kind not in "iuf"]
+    if text:  # a value that is not a number turns its column into text
+        raise DumpError(f"{path}: short or unreadable data line in the batch starting at step {step}: column "
+                        f"{text[0]} holds a value that is not a number")
+    return {c: df[c].to_numpy() for c in names}
+
+
 # ---------------------------------------------------------------------- fast backend
 class FastDumpReader:
     """Per-atom frames through pandas' C parser. ``need``: canonical names required (error if absent); other
@@ -468,10 +482,7 @@ class FastDumpReader:
         for f in batch:
             check_lines(mm, f)
         buf = b"".join(mm[f.start:f.end] for f in batch)
-        df = pd.read_csv(io.BytesIO(buf), sep=_sep_for(buf[:4096]), header=None, usecols=[cols.index(c) for c in src],
-                         names=None, engine="c")
-        df.columns = src
-        arrays = {c: df[c].to_numpy() for c in src}
+        arrays = _parse_columns(buf, [cols.index(c) for c in src], src, self.path, batch[0].step)
         for c, a in arrays.items():
             if a.dtype.kind == "f" and np.isnan(a).any():
                 bad = int(np.flatnonzero(np.isnan(a))[0])

@@ -92,6 +92,22 @@ def test_frame_with_wrong_atom_count_in_the_middle_fails(tmp_path):
         profile(p)
 
 
+@pytest.mark.parametrize("damage", ["short", "text"])
+def test_short_or_unreadable_data_line_fails(tmp_path, damage):
+    """A data line with a value missing, or a value that is not a number, in the middle of a frame: the fast path
+    names the file and the batch; it never returns a profile with a shifted or missing column."""
+    p = tmp_path / "a.dump"
+    write_dump(p, frames(nframes=3), COLS)
+    lines = p.read_text().splitlines(keepends=True)
+    k = 9 + 200 + 9 + 50  # an atom line of the second frame
+    parts = lines[k].split()
+    parts = parts[:-1] if damage == "short" else parts[:6] + ["abc"] + parts[7:]  # vx, which profiles need
+    lines[k] = " ".join(parts) + "\n"
+    p.write_text("".join(lines))
+    with pytest.raises(DumpError, match="short or unreadable data line"):
+        profile(p)
+
+
 def test_changed_atom_count_fast_ok_mdanalysis_refused(tmp_path):
     fr = frames(nframes=3)
     small = {k: (v[:150] if isinstance(v, np.ndarray) else v) for k, v in fr[1].items()}
