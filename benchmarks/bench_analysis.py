@@ -72,12 +72,17 @@ def bench_dumps(natoms: int, nframes: int, repeat: int) -> None:
             for _ in open_dump(path).frames():
                 pass
 
-        res = {name: best_of(fn, repeat) for name, fn in
-               [("MDAnalysis DumpReader, read only", mda_plain), ("MDAnalysis backend + profiles", mda_profiles),
-                ("fast path, read only", fast_read_only), ("fast path + profiles", fast_profiles),
-                ("fast path + profiles, 2 processes", fast_profiles_2)]}
+        paths = [("MDAnalysis DumpReader, read only", mda_plain), ("MDAnalysis backend + profiles", mda_profiles),
+                 ("fast path, read only", fast_read_only), ("fast path + profiles", fast_profiles),
+                 ("fast path + profiles, 2 processes", fast_profiles_2)]
+        # rounds of all paths, best of the rounds kept: a change of the machine's load (the host's steal time moved
+        # MDAnalysis' time by 1.7x between runs) then affects every path alike instead of one
+        res = {name: float("inf") for name, _ in paths}
+        for _ in range(repeat):
+            for name, fn in paths:
+                res[name] = min(res[name], best_of(fn, 1))
         print(f"dump: {natoms} atoms x {nframes} frames = {af:.3g} atom-frames, {path.stat().st_size / 1e6:.1f} MB"
-              f" (best of {repeat})")
+              f" (best of {repeat} interleaved rounds)")
         for name, t in res.items():
             print(f"  {name:36s} {af / t:12.3e} atom-frames/s  ({t:.3f} s)")
         base = res["MDAnalysis DumpReader, read only"]
@@ -114,33 +119,32 @@ run 2000
 """
 
 
-def insitu_target(engine, n: int, chunks: int = 40, every: int = 100) -> dict:
+def insitu_target(engine, n: int, chunks: int = 60, every: int = 100) -> dict:
+    """Alternate chunks of `every` steps with and without a frame binned after them (what the coupling loop does
+    at profile_every = every): the cost is the mean difference of paired chunks, against its standard error."""
     from aeolian.profiles import ProfileAccumulator, uniform_edges
 
     engine.commands(DECK.format(n=n, lx=max(20, n // 25)).splitlines())
-    direct = ProfileAccumulator(uniform_edges(0, 60, 0.1), area=max(20, n // 25))
-    staged = ProfileAccumulator(uniform_edges(0, 60, 0.1), area=max(20, n // 25))
-    t_run, t_arrays, t_direct, t_staged = [], [], [], []
-    for _ in range(chunks):
+    acc = ProfileAccumulator(uniform_edges(0, 60, 0.1), area=max(20, n // 25))
+    engine.run(every)
+    x, v, r = engine.array("x"), engine.array("v"), engine.array("radius")
+    acc.add_frame(x[:, 2], r, v)  # compiles the kernel (once per machine) before the clock starts
+    bare, sampled, frame = [], [], []
+    for i in range(2 * chunks):
+        with_frame = i % 2 == (i // 2) % 2  # ABBA order: a drift of the settling bed's step cost cancels
         t0 = time.perf_counter()
         engine.run(every)
-        t1 = time.perf_counter()
-        x, v, r = engine.array("x"), engine.array("v"), engine.array("radius")
-        t2 = time.perf_counter()
-        direct.add_frame(x[:, 2], r, v)
-        t3 = time.perf_counter()
-        staged.stage_frame(x[:, 2], r, v)  # what the coupling loop calls: copies, bins in groups of stage_rows
-        t4 = time.perf_counter()
-        t_run.append(t1 - t0)
-        t_arrays.append(t2 - t1)
-        t_direct.append(t3 - t2)
-        t_staged.append(t4 - t3)
-    t0 = time.perf_counter()
-    staged.flush()
-    t_staged[-1] += time.perf_counter() - t0
-    med = lambda t: float(np.median(t[1:]))  # first chunk warms up; medians resist the shared machine's spikes
-    return {"n": n, "step_s": med(t_run) / every, "arrays_s": med(t_arrays), "frame_s": med(t_direct),
-            "staged_s": float(np.mean(t_staged[1:])), "every": every}  # staged: mean, the flushes included
+        if with_frame:
+            t1 = time.perf_counter()
+            x, v, r = engine.array("x"), engine.array("v"), engine.array("radius")
+            acc.add_frame(x[:, 2], r, v)
+            frame.append(time.perf_counter() - t1)
+        (sampled if with_frame else bare).append(time.perf_counter() - t0)
+    bare, sampled = np.array(bare[1:]), np.array(sampled[1:])
+    m = min(bare.size, sampled.size)
+    diff = sampled[:m] - bare[:m]
+    return {"n": n, "every": every, "chunk_s": float(np.median(bare)), "frame_s": float(np.median(frame[1:])),
+            "diff_s": float(diff.mean()), "diff_err_s": float(diff.std(ddof=1) / np.sqrt(m))}
 
 
 def bench_insitu(sizes: list[int]) -> None:
@@ -149,11 +153,10 @@ def bench_insitu(sizes: list[int]) -> None:
     print("in-situ: LAMMPS gran/hooke/history settling bed, one frame binned every 100 steps")
     for n in sizes:
         r = run_in_process("lammps", insitu_target, n, timeout=600)
-        run = r["every"] * r["step_s"]
-        print(f"  {n:6d} grains: step {r['step_s'] * 1e6:8.1f} us, engine.array x3 {r['arrays_s'] * 1e6:6.1f} us; "
-              f"add_frame per frame {r['frame_s'] * 1e6:7.1f} us ({100 * r['frame_s'] / run:.2f} % of "
-              f"{r['every']} steps), stage_frame (flushes included) {r['staged_s'] * 1e6:7.1f} us "
-              f"({100 * r['staged_s'] / run:.2f} %, with the arrays {100 * (r['staged_s'] + r['arrays_s']) / run:.2f} %)")
+        c = r["chunk_s"]
+        print(f"  {n:6d} grains: {r['every']} steps {c * 1e3:7.2f} ms; engine.array x3 + add_frame per frame "
+              f"{r['frame_s'] * 1e6:6.1f} us ({100 * r['frame_s'] / c:.2f} %); paired chunks with - without a frame "
+              f"{100 * r['diff_s'] / c:+.2f} % +- {100 * r['diff_err_s'] / c:.2f} %")
 
 
 def main() -> None:

@@ -8,12 +8,16 @@ the same moving state). From that restart, in fresh engine children:
   * bare:    the rendered transport deck (resume form), run --time in the runner's chunks (outputs.series_every),
              no wind;
   * coupled: aeolian.dem.runner's own child loop resumed from the restart (drag every coupling.every steps, wind
-             solve every wind_every, a series row per chunk), its measured atom-steps per second, and the share of
-             its CPU time spent inside the coupling callback (Coupler.__call__: drag, binning, wind solves).
+             solve every wind_every, a series row per chunk, in-situ profiles every 100 steps), its measured
+             atom-steps per second, and two CPU shares of it: the Coupler call (drag, binning, wind solves) and all
+             Python work per call (the Coupler plus the engine's entry around it: LAMMPS' ctypes callback and the
+             copy into fix external; LIGGGHTS' store of the forces and its half-kick correction);
+  * chunks (LIGGGHTS): the bare deck in run commands of `every` steps (how the coupling runs LIGGGHTS between two
+             calls) against the same steps in one command, alternated in one process: the engine's cost of the
+             chunking, on the bare dynamics.
 Without wind the bare run's grains stop saltating, so part of coupled/bare is the engine's own extra work on a
-livelier system; 1 - callback share is the engine's part of the coupled run on the same dynamics.
-The column "1 - share" is therefore the coupled/bare ratio on the same dynamics (the Python wrapper around the
-callback, a few us per call, is not counted in the share).
+livelier system. On the same dynamics the coupled/bare ratio is (1 - Python share) x chunked/bare: column "same
+dynamics". The in-situ profiles' share of the coupled run is printed below the table.
 Each configuration is measured --repeat times interleaved (bare, coupled, bare, ...) and the best is kept. Rates are
 atom-steps per CPU second of the engine child (its Python coupling included), which the load of a shared machine
 inflates much less than wall time (--clock wall for wall time); compare the ratios printed in one run.
@@ -68,27 +72,71 @@ def _bare(engine, scene_dict: dict, restart: str, nsteps: int, lammps_pair: str,
             "natoms": engine.natoms()}
 
 
+def _chunk_cost(engine, scene_dict: dict, restart: str, every: int, blocks: int = 6, steps: int = 500) -> float:
+    """Bare LIGGGHTS in `every`-step run commands (how the coupling runs it between two calls) against the same
+    steps in one command, alternated in one process (ABAB..., the fastest block of each kept): the ratio of the two
+    rates, i.e. the cost of the chunking alone on the bare dynamics."""
+    sc = Scene.from_dict(scene_dict)
+    with tempfile.TemporaryDirectory() as out:
+        deck = decks.render_transport(sc, engine.name, restart=restart, outdir=out, with_dumps=False)
+        engine.commands(deck.splitlines())
+        engine.run(every)  # setup
+        best = {"one": float("inf"), "chunks": float("inf")}
+        for _ in range(blocks):
+            for kind in ("one", "chunks"):
+                t = time.process_time()
+                if kind == "one":
+                    engine.run(steps)
+                else:
+                    for _ in range(steps // every):
+                        engine.run(every)
+                best[kind] = min(best[kind], time.process_time() - t)
+    return best["one"] / best["chunks"]
+
+
 def _coupled(engine, scene_dict: dict, restart_dir: str, bed_data: str) -> dict:
-    """The runner's loop resumed from the restart; also the CPU share of the coupling callback in it."""
+    """The runner's loop resumed from the restart; also the CPU shares of the coupling in it: the Coupler call
+    (drag, binning, wind solves) and all Python work per call (the engine's own callback entry around it:
+    LAMMPS' ctypes callback, LIGGGHTS' store of the forces and its half-kick correction)."""
     from aeolian import coupling
     from aeolian.dem.runner import _transport
+    from aeolian.engines.lammps import LammpsEngine
+    from aeolian.engines.liggghts import LiggghtsEngine
 
-    spent = [0.0]
-    call = coupling.Coupler.__call__
+    from aeolian.profiles import ProfileAccumulator
 
-    def timed(self, eng):
-        t = time.process_time()
-        try:
-            return call(self, eng)
-        finally:
-            spent[0] += time.process_time() - t
+    spent = {"callback": 0.0, "python": 0.0, "profiles": 0.0}
+    frames = [0]
 
-    coupling.Coupler.__call__ = timed
+    def timer(fn, key):
+        def timed(*args, **kw):
+            t = time.process_time()
+            try:
+                return fn(*args, **kw)
+            finally:
+                spent[key] += time.process_time() - t
+        return timed
+
+    coupling.Coupler.__call__ = timer(coupling.Coupler.__call__, "callback")
+    add_frame = timer(ProfileAccumulator.add_frame, "profiles")
+
+    def counted(self, *args, **kw):
+        frames[0] += 1
+        return add_frame(self, *args, **kw)
+
+    ProfileAccumulator.add_frame = counted  # the in-situ profiles, sampled inside the callback
+    if isinstance(engine, LammpsEngine):
+        wrap = LammpsEngine._wrap
+        LammpsEngine._wrap = lambda self, fid, entry: timer(wrap(self, fid, entry), "python")
+    elif isinstance(engine, LiggghtsEngine):
+        LiggghtsEngine._apply = timer(LiggghtsEngine._apply, "python")
     with tempfile.TemporaryDirectory() as out:
         shutil.copytree(restart_dir, Path(out) / "restart")
         r = _transport(engine, scene_dict, out, bed_data)
+    cpu = max(r["loop_cpu_seconds"], 1e-9)
     return {"rate": r["atom_steps_per_s"], "cpu_rate": r["atom_steps_per_cpu_s"], "natoms": r["natoms"],
-            "callback_share": spent[0] / max(r["loop_cpu_seconds"], 1e-9)}
+            "callback_share": spent["callback"] / cpu, "python_share": spent["python"] / cpu,
+            "profile_share": spent["profiles"] / cpu, "profile_frames": frames[0]}
 
 
 def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, everies: list[int]) -> list[dict]:
@@ -101,9 +149,11 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
         step0 = max(int(p.name.split(".")[1]) for p in rdir.glob("state.*.npz"))
         restart, bed_data = str(rdir / f"restart.{step0}"), str(Path(warm["paths"]["bed"]) / "bed.data")
         nsteps = int(round(duration / sc.dt))
-        cont = sc.with_overrides({"time.duration": step0 * sc.dt + duration, "outputs.restart_every": 1e6})
+        # in-situ profiles from the start of the measurement, at the scene's interval (0.15 = 100 steps)
+        cont = sc.with_overrides({"time.duration": step0 * sc.dt + duration, "outputs.restart_every": 1e6,
+                                  "outputs.profiles.start": 0.0})
         configs = [("bare", "legacy"), ("bare-skin", OLD_SKIN)] + [("coupled", e) for e in everies] + \
-            ([("bare", "granular")] if engine == "lammps" else [])
+            ([("bare", "granular")] if engine == "lammps" else [("chunks", e) for e in everies])
         best: dict = {}
         share: dict = {}
         for _ in range(repeat):
@@ -112,24 +162,37 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
                     r = run_in_process(engine, _bare, sc.to_dict(), restart, nsteps, opt, timeout=1800)
                 elif kind == "bare-skin":
                     r = run_in_process(engine, _bare, sc.to_dict(), restart, nsteps, "legacy", opt, timeout=1800)
+                elif kind == "chunks":
+                    c = run_in_process(engine, _chunk_cost, sc.to_dict(), restart, opt, timeout=1800)
+                    best[(kind, opt)] = max(best.get((kind, opt), 0.0), c)
+                    continue
                 else:
                     every = cont.with_overrides({"coupling.every": opt, "coupling.wind_every": max(100, opt)})
                     r = run_in_process(engine, _coupled, every.to_dict(), str(rdir), bed_data, timeout=1800)
                 if r[RATE] > best.get((kind, opt), 0.0):
                     best[(kind, opt)] = r[RATE]
-                    share[(kind, opt)] = r.get("callback_share", float("nan"))
+                    share[(kind, opt)] = (r.get("callback_share", float("nan")), r.get("python_share", float("nan")),
+                                          r.get("profile_share", float("nan")), r.get("profile_frames", 0))
                 natoms = r["natoms"]
         style = {"lammps": "gran/hooke/history", "liggghts": "gran model hooke/stiffness"}[engine]
         for e in everies:
+            # LIGGGHTS runs `every` steps per run command between two calls: that overhead is the engine's, on the
+            # bare dynamics, measured by the bare run in the same chunks
+            chunked = best[("chunks", e)] if engine == "liggghts" else 1.0
             rows.append({"grains": natoms, "engine": engine, "style": style, "every": e,
                          "bare": best[("bare", "legacy")], "coupled": best[("coupled", e)],
-                         "share": share[("coupled", e)]})
+                         "share": share[("coupled", e)][0], "python": share[("coupled", e)][1], "chunked": chunked,
+                         "profiles": share[("coupled", e)][2], "profile_frames": share[("coupled", e)][3]})
         rows.append({"grains": natoms, "engine": engine, "style": f"{style.split()[-1]}, skin {OLD_SKIN:g}", "every": 0,
                      "bare": best[("bare-skin", OLD_SKIN)], "coupled": float("nan"), "share": float("nan")})
         if engine == "lammps":
             rows.append({"grains": natoms, "engine": engine, "style": "granular (pair granular)", "every": 0,
                          "bare": best[("bare", "granular")], "coupled": float("nan"), "share": float("nan")})
     return rows
+
+
+def cont_every() -> float:
+    return resolve("smoke").outputs.profiles.every
 
 
 def main() -> None:
@@ -153,14 +216,23 @@ def main() -> None:
         rows += measure(n, a.time, a.warmup, a.repeat, Path(a.work), everies)
     print(f"\nsmoke scene scaled, from a restart at t = {a.warmup:g}, {a.time:g} time units per measurement, best of "
           f"{a.repeat}; atom-steps per {a.clock} second")
+    print("same dynamics = (1 - Python share) x chunked/bare (LIGGGHTS only: bare in the coupling's run commands of "
+          "`every` steps against one command, alternated in one process)")
     print(f"{'grains':>7} {'engine':9} {'contact style':27} {'every':>5} {'bare':>10} {'coupled':>10} "
-          f"{'coupled/bare':>13} {'callback CPU share':>19} {'1 - share':>10}")
+          f"{'coupled/bare':>13} {'Coupler share':>14} {'Python share':>13} {'chunked/bare':>13} {'same dynamics':>14}")
     for r in rows:
         ratio = r["coupled"] / r["bare"] if r["coupled"] == r["coupled"] else float("nan")
         cpl = f"{r['coupled']:10.3g}" if r["coupled"] == r["coupled"] else f"{'-':>10}"
         every = str(r["every"]) if r["every"] else "-"
+        py, ch = r.get("python", float("nan")), r.get("chunked", float("nan"))
         print(f"{r['grains']:7d} {r['engine']:9} {r['style']:27} {every:>5} {r['bare']:10.3g} {cpl} {ratio:13.3f} "
-              f"{r['share']:19.3f} {1 - r['share']:10.3f}")
+              f"{r['share']:14.3f} {py:13.3f} {ch:13.3f} {(1 - py) * ch:14.3f}")
+    print(f"\nin-situ profiles (one frame every {cont_every():g} time units = 100 steps, binned inside the callback): "
+          "CPU share of the coupled run")
+    for r in rows:
+        if r.get("profile_frames"):
+            print(f"{r['grains']:7d} {r['engine']:9} every {r['every']:3d}: {r['profile_frames']} frames, "
+                  f"{100 * r['profiles']:.2f} % of the run's CPU time")
     print("\nratios side by side (same grains, same run):")
     for n in sorted({r["grains"] for r in rows}):
         by = {(r["engine"], r["style"]): r for r in rows if r["grains"] == n and r["every"] in (0, everies[0])}
