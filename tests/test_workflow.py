@@ -19,7 +19,8 @@ SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 CONFIGS = ROOT / "workflow" / "config"
 SMOKE_SWEEP = CONFIGS / "sweeps" / "smoke.tsv"
 FIGURES = ["fig1", "fig2", "fig3", "fig4", "figS1", "figS2", "figS3"]
-BEDS = {"smoke": 1, "quick": 4, "paper": 2}  # shared beds per config (see test_dry_run)
+BEDS = {"smoke": 1, "quick": 5, "paper": 2}  # shared beds per config (see test_dry_run; quick: the s >= 1e5, tau >= 0.08
+# runs settle their bed with their own, halved time step)
 
 
 def snakemake(workdir: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
