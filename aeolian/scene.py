@@ -189,7 +189,16 @@ class Scene:
         return dataclasses.asdict(self)
 
     def to_yaml(self) -> str:
-        return yaml.safe_dump(self.to_dict(), sort_keys=False)
+        """The scene as a file that loads back to the same scene. Its preset's keys are already among the values, so
+        the file says `preset: null` (a comment names the preset): loading a file re-applies a named preset over
+        the file's values, which would undo a key set after the preset (e.g. a halved time.dt)."""
+        data = self.to_dict()
+        head = ""
+        if data.get("preset") is not None:
+            head = f"# preset {data['preset']!r} applied: its keys are the values below (preset: null, so that loading\n" \
+                   f"# this file does not apply it again over keys set after it)\n"
+            data["preset"] = None
+        return head + yaml.safe_dump(data, sort_keys=False)
 
     def save(self, path) -> Path:
         path = Path(path)

@@ -36,7 +36,7 @@ def test_preset_in_a_file_wins_over_the_file_and_round_trips(tmp_path, name):
     for key, value in changed:
         assert _get(sc, key) == yaml.safe_load(value), key
     sc.save(tmp_path / "again.yaml")
-    assert Scene.load(tmp_path / "again.yaml").to_dict() == sc.to_dict()
+    assert Scene.load(tmp_path / "again.yaml").to_dict() == {**sc.to_dict(), "preset": None}
 
 
 def test_assignments_after_a_preset_win_and_before_it_lose():
@@ -48,6 +48,18 @@ def test_assignments_after_a_preset_win_and_before_it_lose():
     # a later override of a preset scene keeps the user's value (no re-application on the round trip)
     again = after.with_overrides(["fluid.tau=0.06"])
     assert _get(again, key) == float(other) and again.preset == "fast"
+
+
+def test_a_saved_scene_keeps_keys_set_after_its_preset(tmp_path):
+    """The workflow writes each run's resolved scene (preset, then per-run keys) to a file and the job loads it:
+    the file must give the same scene. (It did not: loading re-applied `preset: fast`, and a halved time.dt of the
+    quick config's strong-wind runs silently went back to t_c/20.)"""
+    sc = resolve("smoke").with_overrides(["preset=fast", "time.dt=0.00125", "contact.t_c=0.05"])
+    path = sc.save(tmp_path / "run.yaml")
+    again = Scene.load(path)
+    assert again.time.dt == 0.00125 and again.dt == sc.dt
+    assert again.to_dict() == {**sc.to_dict(), "preset": None}
+    assert "preset 'fast' applied" in path.read_text()
 
 
 def test_unknown_preset_names_the_key_and_the_choices():
