@@ -226,14 +226,6 @@ class Coupler:
         k = np.minimum(q.astype(np.intp), self.edges.size - 2)
         return k, q - k
 
-    def _store_density(self, fx_cells: np.ndarray, z_all: np.ndarray, v_all: np.ndarray) -> None:
-        """Fold a call's streamwise drag summed per wind-grid cell into the moving average (what kernels.couple does
-        in its pass; here for tests and callers that bin the drag themselves)."""
-        self.fema += self.weight * (fx_cells / (self.area * self.dz) - self.fema)  # force per unit volume
-        if self._rough:
-            speed = np.sqrt(np.einsum("ij,ij->i", v_all, v_all))
-            self.zsema += self.weight * (self.surface_zs(z_all, speed) - self.zsema)
-
     def surface_zs(self, z: np.ndarray, speed: np.ndarray) -> float:
         """Fully rough closure: the uppermost height below which every grain moves slower than 0.1 u*."""
         from aeolian.wind import rough_surface_height

@@ -73,6 +73,15 @@ def bin_moments(z, w, w_is_radius: bool, vx, vy, vz, z0: float, dz: float, edges
     return outside
 
 
+@numba.njit(cache=True, inline="always")
+def wind_cell(z: float, dz: float, ncell: int) -> tuple:
+    """Wind-grid cell of height z (cells of width dz from 0, heights clipped to the grid) and the fraction of the
+    cell below z, in [0, 1]: the rule of Coupler._cells, per grain."""
+    q = min(max(z / dz, 0.0), float(ncell))
+    k = min(int(q), ncell - 1)
+    return k, q - k
+
+
 #: layout of the `params` array of :func:`couple` (one array instead of nine scalars: each argument of a compiled
 #: call costs its type check, which on the caches the engine's steps have just evicted is not negligible)
 COUPLE_PARAMS = ("dz", "s", "nu", "re_c", "cd_inf", "m", "v_moving2", "weight", "inv_cell_volume")
@@ -85,7 +94,7 @@ def couple(x, v, radius, types, f, u, du, params, forces, fema) -> tuple:
     For each grain: the blow-up guards (positions and velocities finite, the largest |v|^2); a grain that is not
     finite is skipped (no index is computed from a NaN) and at the end `forces` is zeroed and the average left as it
     was. For each mobile grain (type 1): u_x at its centre, linear on the wind grid (u on the edges, du = diff(u),
-    cells clipped to the grid as Coupler._cells does); the Eq. S1 drag F = pi/(8 s) d^2 C_d |u_r| u_r with
+    cells from wind_cell); the Eq. S1 drag F = pi/(8 s) d^2 C_d |u_r| u_r with
     C_d |u_r| = ((Re_c nu/d)^(1/m) + (C_d_inf |u_r|)^(1/m))^m, finite at u_r = 0; F_x summed per wind-grid cell.
     Glued grains (type 2) take no drag. Then the moving average of the force density (per unit volume):
     fema += weight (F_x per cell * inv_cell_volume - fema).
@@ -118,9 +127,8 @@ def couple(x, v, radius, types, f, u, du, params, forces, fema) -> tuple:
             if types[i] == 2:
                 glued_fx += f[i, 0]
             continue
-        q = min(max(z / dz, 0.0), float(ncell))
-        k = min(int(q), ncell - 1)
-        ux = u[k] + (q - k) * du[k]
+        k, frac = wind_cell(z, dz, ncell)
+        ux = u[k] + frac * du[k]
         urx, ury, urz = ux - vx, -vy, -vz
         speed = math.sqrt(urx * urx + ury * ury + urz * urz)
         d = 2.0 * radius[i]
@@ -152,13 +160,12 @@ def couple(x, v, radius, types, f, u, du, params, forces, fema) -> tuple:
 
 @_jit
 def top_dense_cell(z, radius, dz: float, ncell: int, min_volume: float) -> int:
-    """Highest wind-grid cell (cells of width dz from 0, heights clipped to the grid as Coupler._cells does) holding
-    a grain volume sum V_p = 4/3 pi r^3 of at least `min_volume` (phi >= min_volume / (A dz), Eq. S4); -1 if none."""
+    """Highest wind-grid cell (from wind_cell) holding a grain volume sum V_p = 4/3 pi r^3 of at least `min_volume`
+    (phi >= min_volume / (A dz), Eq. S4); -1 if none."""
     vol = np.zeros(ncell)
     for i in range(z.size):
-        q = min(max(z[i] / dz, 0.0), float(ncell))
         r = radius[i]
-        vol[min(int(q), ncell - 1)] += (4.0 / 3.0 * math.pi) * (r * r * r)
+        vol[wind_cell(z[i], dz, ncell)[0]] += (4.0 / 3.0 * math.pi) * (r * r * r)
     for k in range(ncell - 1, -1, -1):
         if vol[k] >= min_volume:
             return k

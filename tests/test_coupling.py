@@ -29,12 +29,11 @@ def test_drag_force_matches_cd_form_and_stokes_limit():
 def test_grain_borne_stress_is_the_drag_above_each_height():
     sc = resolve("smoke")
     c = Coupler(sc)
-    c.weight = 1.0  # no averaging: the last sample
     z = np.array([12.2, 12.7, 20.1, 30.4])
     fx = np.array([0.01, 0.02, 0.03, 0.04])
-    c._store_density(np.bincount(c._cells(z)[0], weights=fx, minlength=c.fema.size), z, np.zeros((4, 3)))
-    tg = c.taug_profile()
     area = sc.domain.Lx * sc.domain.Ly
+    c.fema[:] = np.bincount(c._cells(z)[0], weights=fx, minlength=c.fema.size) / (area * sc.wind.dz)  # f_x(z)
+    tg = c.taug_profile()
     for h in (0.0, 12.5, 13.0, 25.0, 40.0):
         assert tg[int(round(h / sc.wind.dz))] == pytest.approx(fx[z >= h].sum() / area, rel=1e-12)
 
@@ -171,11 +170,16 @@ def test_moving_average_weights_and_state_round_trip():
     c = Coupler(sc)
     w = sc.coupling.every * sc.dt / sc.coupling.window
     assert c.weight == pytest.approx(w)
-    z = np.array([30.2])
-    for _ in range(200):  # a constant drag: the average approaches it as 1 - (1 - w)^n
-        c._store_density(np.bincount(c._cells(z)[0], minlength=c.fema.size).astype(float), z, np.zeros((1, 3)))
+    c.wind_calls = 10**9  # the wind stays as it is: one grain at rest at a fixed height takes a constant drag
+    grain = _ArrayEngine(x=np.array([[1.0, 0.5, 30.2]]), v=np.zeros((1, 3)), radius=np.array([0.5]),
+                         type=np.ones(1, np.int32), f=np.zeros((1, 3)))
+    fx = c(grain)[0, 0]
+    for _ in range(199):  # a constant drag: the average approaches it as 1 - (1 - w)^n
+        assert c(grain)[0, 0] == fx
     k = int(30.2 / sc.wind.dz)
-    assert c.fema[k] == pytest.approx((1 - (1 - w) ** 200) / (sc.domain.Lx * sc.domain.Ly * sc.wind.dz), rel=1e-12)
+    assert fx > 0
+    assert c.fema[k] == pytest.approx((1 - (1 - w) ** 200) * fx / (sc.domain.Lx * sc.domain.Ly * sc.wind.dz),
+                                      rel=1e-12)
     d = Coupler(sc)
     d.load_state(c.state())
     np.testing.assert_array_equal(d.fema, c.fema)
@@ -196,10 +200,8 @@ def test_mixing_length_wall_below_the_bed_surface():
     zbed = np.repeat(np.arange(0.25, 10.0, 0.5), int(area * 0.5 * 0.55 / (math.pi / 6)))  # packed, phi ~ 0.55
     c.set_bed_surface(zbed, np.full(zbed.size, 0.5))
     assert c.z_b == pytest.approx(10.0)
-    c.weight = 1.0
-    fx_cells = np.zeros(c.fema.size)
-    fx_cells[c._cells(np.array([12.0]))[0]] = 0.8 * sc.fluid.tau * area
-    c._store_density(fx_cells, zbed, np.zeros((zbed.size, 3)))
+    c.fema[:] = 0.0
+    c.fema[c._cells(np.array([12.0]))[0]] = 0.8 * sc.fluid.tau / sc.wind.dz  # force density: 80% of tau at z = 12
     c.update_wind()
     z_w, tau_w = c.wall_fluid_stress()
     assert z_w == pytest.approx(10.0 - sc.wind.wall_depth)
