@@ -147,11 +147,11 @@ class SwitchedForce(ConstantForce):
         return out
 
 
-def force_target(engine, force, every: int, nsteps: int, switch_to=None) -> dict:
-    """Two free grains (no gravity, no contact); grain 1 alone is in the forced group."""
+def force_target(engine, force, every: int, nsteps: int, switch_to=None, members: str = "1") -> dict:
+    """Two free grains (no gravity, no contact); the grains `members` (ids) are in the forced group."""
     name = engine.name
     engine.commands(box_lines(name, boundary="p p p", dt=1e-3) + grain(name, -2, 0, 10) + grain(name, 2, 0, 10)
-                    + finish(name) + ["group mobile id 1"])
+                    + finish(name) + [f"group mobile id {members}"])
     cb = ConstantForce(force) if switch_to is None else SwitchedForce(force, switch_to)
     engine.set_external_force("mobile", cb, every=every)
     ids = engine.array("id").copy()
@@ -254,6 +254,16 @@ def test_constant_external_force_gives_uniform_acceleration(engine, every):
     np.testing.assert_array_equal(r["dx"][1], 0.0)  # outside the group: no force
     calls = list(range(0, n + 1, every)) if engine == "lammps" else list(range(0, n, every))
     assert r["steps"] == calls
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_external_force_on_a_group_as_large_as_all(engine):
+    """Both grains in the group: as a set of atoms it is group 'all' too (LIGGGHTS cannot tell its mask bit from
+    that of 'all', so it evaluates the group on every call): every grain is forced at every call."""
+    force, n, every = np.array([0.3, -0.2, 0.1]), 21, 5
+    r = run_in_process(engine, force_target, force, every, n, members="1 2", timeout=120)
+    for k in (0, 1):
+        np.testing.assert_allclose(r["dx"][k], force * r["t"] ** 2 / (2 * MASS), rtol=1e-9)
 
 
 @pytest.mark.parametrize("engine", ENGINES)

@@ -72,6 +72,17 @@ def _hint(message: str, line: str) -> str:
     return f"correct the input line (LAMMPS manual: https://docs.lammps.org/{page}.html)"
 
 
+def _reused_view(cache: dict, key: str, data: int, n: int, make) -> np.ndarray:
+    """The numpy view `cache[key]` if it was made for the same data address and atom count, else `make()` (stored):
+    LAMMPS keeps a per-atom array in place until it reallocates it or the count changes (sorting permutes in place)."""
+    hit = cache.get(key)
+    if hit is not None and hit[0] == data and hit[1] == n:
+        return hit[2]
+    view = make()
+    cache[key] = (data, n, view)
+    return view
+
+
 class LammpsEngine:
     """One LAMMPS instance (serial, MPI_COMM_WORLD of this process).
 
@@ -228,19 +239,10 @@ class LammpsEngine:
             self._known_arrays.add(name)
         if n == 0:
             return np.zeros((0, 3) if name in _VECTORS else (0,))
-        # The view stays valid until LAMMPS reallocates the array (atoms added, storage grown) or the count changes:
-        # reuse it while the data address and nlocal are those it was made for (sorting permutes in place).
         p = self._c_atom(self._lmp.lmp, name.encode())
         data = ctypes.c_void_p.from_address(p).value if name in _VECTORS else p  # rows of a 2-D array are contiguous
-        hit = self._views.get(name)
-        if hit is not None and hit[0] == data and hit[1] == n:
-            return hit[2]
-        if name in _VECTORS:
-            a = self._lmp.numpy.extract_atom(name, nelem=n, dim=3)
-        else:
-            a = self._lmp.numpy.extract_atom(name, nelem=n)
-        self._views[name] = (data, n, a)
-        return a
+        dims = {"dim": 3} if name in _VECTORS else {}
+        return _reused_view(self._views, name, data, n, lambda: self._lmp.numpy.extract_atom(name, nelem=n, **dims))
 
     # -- external forces -----------------------------------------------------------------------------------------
     def set_external_force(self, group: str, callback: ForceCallback, every: int = 1) -> None:
@@ -292,13 +294,9 @@ class LammpsEngine:
     def _fext_view(entry: dict, fext_ptr, nlocal: int) -> np.ndarray:
         """(nlocal, 3) view of fix external's force array (double **, rows contiguous), cached per address."""
         data = ctypes.c_void_p.from_address(ctypes.cast(fext_ptr, ctypes.c_void_p).value).value if nlocal else 0
-        hit = entry.get("fext")
-        if hit is not None and hit[0] == data and hit[1] == nlocal:
-            return hit[2]
-        view = (np.frombuffer((ctypes.c_double * (3 * nlocal)).from_address(data), dtype=float).reshape(nlocal, 3)
-                if nlocal else np.zeros((0, 3)))
-        entry["fext"] = (data, nlocal, view)
-        return view
+        return _reused_view(entry, "fext", data, nlocal, lambda: (
+            np.frombuffer((ctypes.c_double * (3 * nlocal)).from_address(data), dtype=float).reshape(nlocal, 3)
+            if nlocal else np.zeros((0, 3))))
 
     def _forces(self, callback: ForceCallback, nlocal: int) -> np.ndarray:
         out = np.asarray(callback(self), dtype=float)

@@ -424,13 +424,15 @@ class LiggghtsEngine:
 
         The group's bit is found once, from one evaluation of an atom variable on the group (the C library has no
         group lookup); evaluating it on every call cost an allocation and a parse of the variable each time."""
-        if entry.get("bit") is None:
+        if "bit" not in entry:
             inside = self._atom_variable("aeolian_one", entry["group"])
             mask = self.array("mask")
             bits = [b for b in range(32) if np.array_equal((mask >> b) & 1, inside.astype(mask.dtype))]
-            if len(bits) != 1:  # ambiguous (e.g. an empty group, or one that is all atoms): evaluate every call
-                return inside
-            entry["bit"] = np.int32(1 << bits[0])
+            # ambiguous (e.g. an empty group, or one that is all atoms): None, the variable is evaluated every call
+            entry["bit"] = np.int32(1 << bits[0]) if len(bits) == 1 else None
+            return inside
+        if entry["bit"] is None:
+            return self._atom_variable("aeolian_one", entry["group"])
         return ((self.array("mask") & entry["bit"]) != 0).astype(float)
 
     def run(self, nsteps: int) -> None:
