@@ -175,10 +175,7 @@ def _simpson_increments(nodes, f, z0, refine) -> np.ndarray:
 
 CLOSURES = ("mixing_length", "fully_rough")
 _GRADED_EDGES = [0.0] + [2.0 ** (k / 2.0) for k in range(-32, 1)]  # cell fractions 2^-16 ... 1, ratio sqrt(2)
-_GRADED = list(zip(_GRADED_EDGES[:-1], _GRADED_EDGES[1:]))
-
-
-_GRADED_PIECES = np.array(_GRADED)  # the same pieces as an array, for the compiled march (aeolian.kernels)
+_GRADED_PIECES = np.column_stack((_GRADED_EDGES[:-1], _GRADED_EDGES[1:]))  # (lo, hi) pieces, for kernels.march_eq_s2
 
 
 @dataclass(frozen=True)

@@ -408,7 +408,8 @@ def _sep_for(sample: bytes) -> str:
 
 def _parse_columns(buf: bytes, usecols: list[int], names: list[str], path, step) -> dict[str, np.ndarray]:
     """The columns `usecols` (named `names`) of the data lines in `buf`, as numpy arrays, through pandas' C parser
-    (a single space for LAMMPS' own lines, a whitespace regex for padded or tab-separated files). pyarrow's
+    (a single space for LAMMPS' own lines, a whitespace regex for padded or tab-separated files); a line with a value
+    missing or one that is not a number is a DumpError. pyarrow's
     multi-threaded CSV reader was tried here: no faster inside the reader's two parser threads (61.5 against 64 ms
     for 2e5 lines)."""
     df = pd.read_csv(io.BytesIO(buf), sep=_sep_for(buf[:4096]), header=None, usecols=usecols, names=None, engine="c")
@@ -417,7 +418,13 @@ def _parse_columns(buf: bytes, usecols: list[int], names: list[str], path, step)
     if text:  # a value that is not a number turns its column into text
         raise DumpError(f"{path}: short or unreadable data line in the batch starting at step {step}: column "
                         f"{text[0]} holds a value that is not a number")
-    return {c: df[c].to_numpy() for c in names}
+    arrays = {c: df[c].to_numpy() for c in names}
+    for c, a in arrays.items():  # a short line leaves its last columns empty: NaN
+        if a.dtype.kind == "f" and np.isnan(a).any():
+            bad = int(np.flatnonzero(np.isnan(a))[0])
+            raise DumpError(f"{path}: short or unreadable data line ({c} missing) in the frame holding row {bad} of "
+                            f"the batch starting at step {step}")
+    return arrays
 
 
 # ---------------------------------------------------------------------- fast backend
@@ -483,11 +490,6 @@ class FastDumpReader:
             check_lines(mm, f)
         buf = b"".join(mm[f.start:f.end] for f in batch)
         arrays = _parse_columns(buf, [cols.index(c) for c in src], src, self.path, batch[0].step)
-        for c, a in arrays.items():
-            if a.dtype.kind == "f" and np.isnan(a).any():
-                bad = int(np.flatnonzero(np.isnan(a))[0])
-                raise DumpError(f"{self.path}: short or unreadable data line ({c} missing) in the frame holding "
-                                f"row {bad} of the batch starting at step {batch[0].step}")
         counts = [f.n for f in batch]
         offsets = np.cumsum([0] + counts)
         conv: dict[str, np.ndarray] = {}
