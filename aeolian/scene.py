@@ -84,7 +84,7 @@ class Time:
 
 @dataclass
 class Coupling:
-    every: int = 10  # steps between drag-force updates (fix external / addforce chunk length)
+    every: int = 10  # steps between drag-force updates (fix external's Ncall)
     wind_every: int = 100  # steps between wind-profile solves (multiple of `every`)
     window: float = 1.5  # time constant of the moving average of the drag-force density that drives the wind
 

@@ -116,6 +116,15 @@ def shapes_target(engine) -> dict:
     out["dx"] = engine.array("x") - x0
     out["dt"] = engine.dt()
     out["step"] = engine.step()
+    names = ("x", "v", "radius", "type", "f")
+    out["arrays"] = [np.array_equal(a, engine.array(k)) and np.shares_memory(a, engine.array(k))
+                     for a, k in zip(engine.arrays(*names), names)]
+    # 400 more grains (the per-atom storage is reallocated): arrays() must not hand back the old views
+    engine.commands([line for k in range(400)
+                     for line in grain(name, -4.5 + k % 10, -4.5 + (k // 10) % 10, 12 + 1.5 * (k // 100))] + ["set group all diameter 1 density 1"])
+    x_new = engine.arrays("x")[0]
+    out["arrays_after_growth"] = (x_new.shape, np.array_equal(x_new, engine.array("x")),
+                                  np.shares_memory(x_new, engine.array("x")))
     try:
         engine.array("nonesuch")
     except EngineError as exc:
@@ -147,12 +156,25 @@ class SwitchedForce(ConstantForce):
         return out
 
 
-def force_target(engine, force, every: int, nsteps: int, switch_to=None, members: str = "1") -> dict:
-    """Two free grains (no gravity, no contact); the grains `members` (ids) are in the forced group."""
+class ConstantForceInPlace(ConstantForce):
+    """ConstantForce in the in-place form: writes into the engine's own force array."""
+
+    def __call__(self, engine, out):
+        self.steps.append(engine.step())
+        out[:] = self.force
+
+
+def force_target(engine, force, every: int, nsteps: int, switch_to=None, members: str = "1", in_place=False,
+                 steps_before: int = 0) -> dict:
+    """Two free grains (no gravity, no contact); the grains `members` (ids) are in the forced group; the force is
+    registered after `steps_before` steps without it."""
     name = engine.name
     engine.commands(box_lines(name, boundary="p p p", dt=1e-3) + grain(name, -2, 0, 10) + grain(name, 2, 0, 10)
                     + finish(name) + [f"group mobile id {members}"])
-    cb = ConstantForce(force) if switch_to is None else SwitchedForce(force, switch_to)
+    if steps_before:
+        engine.run(steps_before)
+    cb = (ConstantForceInPlace(force) if in_place else ConstantForce(force)) if switch_to is None \
+        else SwitchedForce(force, switch_to)
     engine.set_external_force("mobile", cb, every=every)
     ids = engine.array("id").copy()
     x0 = engine.array("x")[np.argsort(ids)].copy()
@@ -240,6 +262,8 @@ def test_array_shapes_and_views(engine):
     # a velocity written through the view moves the grains by v t (no forces act: the grains are apart)
     np.testing.assert_allclose(r["dx"], np.tile([0.1, -0.2, 0.3], (5, 1)) * 10 * r["dt"], rtol=1e-9)
     assert r["step"] == 10
+    assert r["arrays"] == [True] * 5  # arrays(*names): the same views as array(name), one atom count
+    assert r["arrays_after_growth"] == ((405, 3), True, True)
     assert "nonesuch" in r["bad_name"] and "use one of" in r["bad_name"]
 
 
@@ -252,14 +276,49 @@ def test_constant_external_force_gives_uniform_acceleration(engine, every):
     np.testing.assert_allclose(r["dx"][0], force * t**2 / (2 * MASS), rtol=1e-9)  # x = F t^2 / (2m)
     np.testing.assert_allclose(r["v"][0], force * t / MASS, rtol=1e-9)
     np.testing.assert_array_equal(r["dx"][1], 0.0)  # outside the group: no force
-    calls = list(range(0, n + 1, every)) if engine == "lammps" else list(range(0, n, every))
-    assert r["steps"] == calls
+    assert r["steps"] == list(range(0, n + 1, every))  # post_force of every multiple, the run's last step too
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_in_place_callback_writes_the_engines_force_array(engine):
+    """A callback with an `out` parameter fills fix external's array itself: the same motion as the plain form."""
+    force, n, every = np.array([0.3, -0.2, 0.1]), 21, 5
+    r = run_in_process(engine, force_target, force, every, n, in_place=True, timeout=120)
+    np.testing.assert_allclose(r["dx"][0], force * r["t"] ** 2 / (2 * MASS), rtol=1e-9)
+    np.testing.assert_array_equal(r["dx"][1], 0.0)  # the group alone takes fix external's force
+    assert r["steps"] == [0, 5, 10, 15, 20]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_force_registered_between_call_steps_acts_from_the_first_step(engine):
+    """Registered at step 3 with every = 5: called at once (primed), then at the multiples of 5; the force acts
+    over the whole run (the engines alone would wait for step 5)."""
+    force, n, every = np.array([0.3, -0.2, 0.1]), 14, 5
+    r = run_in_process(engine, force_target, force, every, n, steps_before=3, timeout=120)
+    assert r["steps"] == [3, 5, 10, 15]
+    np.testing.assert_allclose(r["v"][0], force * r["t"] / MASS, rtol=1e-9)
+
+
+def not_external_target(engine) -> str:
+    from aeolian.engines.external import ExternalForce
+
+    engine.commands(box_lines(engine.name) + grain(engine.name, 0, 0, 5) + finish(engine.name)
+                    + ["fix g all gravity 1.0 vector 0 0 -1"])
+    try:
+        engine._fix_external("g", ExternalForce(engine, lambda e: None, 1))
+    except EngineError as exc:
+        return str(exc)
+    return ""
+
+
+def test_liggghts_fix_external_lookup_refuses_a_fix_of_another_style():
+    msg = run_in_process("liggghts", not_external_target, timeout=120)
+    assert "fix g" in msg and "layout" in msg and "apt-get install" in msg
 
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_external_force_on_a_group_as_large_as_all(engine):
-    """Both grains in the group: as a set of atoms it is group 'all' too (LIGGGHTS cannot tell its mask bit from
-    that of 'all', so it evaluates the group on every call): every grain is forced at every call."""
+    """Both grains in the group: every grain is forced at every call."""
     force, n, every = np.array([0.3, -0.2, 0.1]), 21, 5
     r = run_in_process(engine, force_target, force, every, n, members="1 2", timeout=120)
     for k in (0, 1):
@@ -268,17 +327,12 @@ def test_external_force_on_a_group_as_large_as_all(engine):
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_switched_external_force_timing(engine):
-    """F1 held from the first call, F2 from the call at step e; velocity after 2e steps (exact per engine):
-    LIGGGHTS holds each force over [t_n, t_n+e] (v = e dt (F1 + F2)/m, thanks to the half-kick correction);
-    LAMMPS' callback runs inside step n, so its force enters both half-kicks around t_n:
+    """F1 held from the first call, F2 from the call at step e; velocity after 2e steps, exact: on both engines the
+    callback runs inside step n's force computation, so its force enters both half-kicks around t_n:
     v = dt/2 [(2e - 1) F1 + (2e + 1) F2]/m."""
     f1, f2, e = np.array([1.0, 0, 0]), np.array([-0.5, 0.25, 0]), 7
     r = run_in_process(engine, force_target, f1, e, 2 * e, switch_to=f2, timeout=120)
-    dt = r["dt"]
-    if engine == "liggghts":
-        expected = e * dt * (f1 + f2) / MASS
-    else:
-        expected = dt / 2 * ((2 * e - 1) * f1 + (2 * e + 1) * f2) / MASS
+    expected = r["dt"] / 2 * ((2 * e - 1) * f1 + (2 * e + 1) * f2) / MASS
     np.testing.assert_allclose(r["v"][0], expected, rtol=1e-9, atol=1e-15)
 
 
@@ -288,7 +342,8 @@ def test_failing_callback_becomes_engine_error_from_run(engine):
     assert r["message"] is not None
     assert "ZeroDivisionError" in r["message"] and "drag table lookup failed" in r["message"]
     assert "fix the callback" in r["message"]
-    assert r["step"] <= 6  # the run stopped where the callback failed
+    # LAMMPS stops the run where the callback failed; LIGGGHTS (no timeout) finishes the run without the force
+    assert r["step"] <= 6 if engine == "lammps" else r["step"] == 20
 
 
 def test_lammps_error_names_problem_and_fix():
@@ -392,7 +447,7 @@ def commands_between_runs_target(engine) -> list:
 @pytest.mark.parametrize("engine", ENGINES)
 def test_callback_once_per_call_step_across_runs(engine):
     steps = run_in_process(engine, commands_between_runs_target, timeout=120)
-    assert steps == ([0, 5, 10, 15, 20] if engine == "lammps" else [0, 5, 10, 15])
+    assert steps == [0, 5, 10, 15, 20]
 
 
 def test_missing_engine_library_names_the_install(monkeypatch):

@@ -19,9 +19,9 @@ class EngineError(RuntimeError):
     """An engine failed: missing library or style, an input error, or a run that died. The message says the fix."""
 
 
-# callback(engine) -> (nlocal, 3) force array in local order; called every `every` steps, the forces it returns
-# are applied at every step until the next call.
-ForceCallback = Callable[["Engine"], np.ndarray]
+# callback(engine) -> (nlocal, 3) force array in local order, or callback(engine, out) writing into the engine's own
+# (nlocal, 3) array `out`; called every `every` steps, the forces act at every step until the next call.
+ForceCallback = Callable[..., "np.ndarray | None"]
 
 
 @runtime_checkable
@@ -39,6 +39,7 @@ class Engine(Protocol):
     def dt(self) -> float: ...
     def time(self) -> float: ...  # simulated time, accounting for changes of dt
     def array(self, name: str) -> np.ndarray: ...  # "id", "type", "x", "v", "f", "radius", "mass", "omega"
+    def arrays(self, *names: str) -> tuple[np.ndarray, ...]: ...  # several at once (one atom count)
     def set_external_force(self, group: str, callback: ForceCallback, every: int) -> None: ...
     def has_style(self, category: str, style: str) -> bool: ...
     def close(self) -> None: ...

@@ -5,9 +5,10 @@ times in sqrt(d/g~), forces in rho_p g~ d^3). Arrays are views of the atoms owne
 order (``array("id")`` gives their ids); a view is valid until the next command or run (LAMMPS may reallocate or
 sort its per-atom storage then), so take a fresh one after each.
 
-External forces (drag): ``fix <id> <group> external pf/callback <every> 1`` with a Python callback. LAMMPS calls it
-from ``post_force`` of the steps that are multiples of ``every`` (x = x(t_n), v = half-kicked v(t_n - dt/2) there);
-the force it returns is stored in the fix and added at every step until the next call. Two LAMMPS behaviours are
+External forces (drag): ``fix <id> <group> external pf/callback <every> 1`` with a Python callback
+(:mod:`aeolian.engines.external`, registered through the C library with a ctypes function of its own). LAMMPS calls
+it from ``post_force`` of the steps that are multiples of ``every`` (x = x(t_n), v = half-kicked v(t_n - dt/2)
+there); the force it writes into the fix is added at every step until the next call. Two LAMMPS behaviours are
 handled here: a run with ``pre no`` right after a fix was defined never calls the callback (the fix is not in the
 integrator's lists until the next setup), so any command marks the engine for a full setup on the next run; and an
 exception raised in a ctypes callback is printed and ignored by Python, so it is stored, the run is stopped
@@ -25,6 +26,7 @@ import numpy as np
 
 from ._mpi import import_lammps
 from .base import EngineError, ForceCallback
+from .external import ExternalForce, reused_view
 
 # styles the project's scenes need (category, style); checked at open
 REQUIRED_STYLES: tuple[tuple[str, str], ...] = (
@@ -72,17 +74,6 @@ def _hint(message: str, line: str) -> str:
     return f"correct the input line (LAMMPS manual: https://docs.lammps.org/{page}.html)"
 
 
-def _reused_view(cache: dict, key: str, data: int, n: int, make) -> np.ndarray:
-    """The numpy view `cache[key]` if it was made for the same data address and atom count, else `make()` (stored):
-    LAMMPS keeps a per-atom array in place until it reallocates it or the count changes (sorting permutes in place)."""
-    hit = cache.get(key)
-    if hit is not None and hit[0] == data and hit[1] == n:
-        return hit[2]
-    view = make()
-    cache[key] = (data, n, view)
-    return view
-
-
 class LammpsEngine:
     """One LAMMPS instance (serial, MPI_COMM_WORLD of this process).
 
@@ -115,11 +106,16 @@ class LammpsEngine:
             raise EngineError(f"LAMMPS failed to open with {args}: {exc}; {_FIX_BUILD}") from exc
         self.log_path = str(log) if log else None
         self._dirty = True            # next run needs a full setup (pre yes)
-        self._ext: dict[str, dict] = {}  # fix id -> {callback, every, called}
-        self._cb_error: BaseException | None = None
+        self._ext: dict[str, ExternalForce] = {}  # fix id -> its callback
         self._known_arrays: set[str] = set()  # per-atom names that this atom style has
         self._views: dict[str, tuple[int, int, np.ndarray]] = {}  # name -> (data address, nlocal, numpy view)
-        # private prototypes of two library calls (the lammps module re-types its shared ones on every call)
+        self._arrays_hit: tuple | None = None  # ((names, nlocal, nmax), views) of the last arrays() call
+        self._counts: tuple | None = None  # c_int views of atom->nlocal, atom->nmax
+        # private prototypes of library calls (the lammps module re-types its shared ones on every call, and wraps
+        # the external-force callback in one that builds three numpy arrays per call)
+        self._c_set_callback = self._lmp.lib["lammps_set_fix_external_callback"]
+        self._c_set_callback.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p, ctypes.c_void_p]
+        self._c_set_callback.restype = None
         self._c_atom = self._lmp.lib["lammps_extract_atom"]
         self._c_atom.argtypes, self._c_atom.restype = [ctypes.c_void_p, ctypes.c_char_p], ctypes.c_void_p
         self._c_global = self._lmp.lib["lammps_extract_global"]
@@ -156,6 +152,7 @@ class LammpsEngine:
     def command(self, line: str) -> None:
         """Execute one LAMMPS input line; EngineError with LAMMPS' message and the fix on failure."""
         self._dirty = True
+        self._arrays_hit = self._counts = None
         try:
             self._lmp.command(line)
         except Exception as exc:
@@ -172,6 +169,7 @@ class LammpsEngine:
         if not os.path.isfile(path):
             raise FileNotFoundError(f"LAMMPS input file {path} does not exist; give the path of an existing deck")
         self._dirty = True
+        self._arrays_hit = self._counts = None
         try:
             self._lmp.file(str(path))
         except Exception as exc:
@@ -185,6 +183,7 @@ class LammpsEngine:
         if nsteps < 0:
             raise ValueError(f"nsteps={nsteps} must be >= 0")
         self._prime_callbacks()
+        self._arrays_hit = None
         pre = "yes" if self._dirty else "no"
         try:
             self._lmp.command(f"run {nsteps} pre {pre} post no")
@@ -193,14 +192,11 @@ class LammpsEngine:
             raise EngineError(f"LAMMPS error during `run {nsteps}`: {msg}\n  fix: {_hint(msg, 'run')}") from None
         finally:
             self._dirty = False
-        if self._cb_error is not None:
-            exc, self._cb_error = self._cb_error, None
-            self._lmp.command("timer timeout off")  # undo force_timeout; the cut run needs a fresh setup
-            self._dirty = True
-            if isinstance(exc, EngineError):
-                raise exc
-            raise EngineError(f"the external-force callback raised {type(exc).__name__}: {exc} "
-                              f"(run stopped at step {self.step()}); fix the callback") from exc
+        for entry in self._ext.values():
+            if entry.error is not None:
+                self._lmp.command("timer timeout off")  # undo force_timeout; the cut run needs a fresh setup
+                self._dirty = True
+                entry.raise_error(self.step())
 
     def natoms(self) -> int:
         return int(self._lmp.get_natoms())
@@ -225,7 +221,31 @@ class LammpsEngine:
         """Per-atom array of the local atoms: 'x', 'v', 'f', 'omega', 'torque' (nlocal, 3); 'id', 'type', 'radius',
         'mass' (nlocal,); any other LAMMPS per-atom name. 'mass' is per-atom (rmass) for atom_style sphere, else a
         copy of the per-type mass."""
-        n = self.nlocal()
+        return self._view(name, self.nlocal())
+
+    def arrays(self, *names: str) -> tuple[np.ndarray, ...]:
+        """Several per-atom arrays at once, as :meth:`array`; within a run, the same views while atom->nlocal and
+        atom->nmax stay the same (the coupling callback's fetch: two integer reads instead of a library call per
+        array). LAMMPS (re)allocates every per-atom array in AtomVec::grow, which always sets a new nmax; sorting
+        permutes in place (growing first if no row is spare). Commands and runs drop the cached views."""
+        key = (names, *self._atom_counts())
+        if self._arrays_hit is not None and self._arrays_hit[0] == key:
+            return self._arrays_hit[1]
+        views = tuple([self._view(name, key[1]) for name in names])
+        self._arrays_hit = (key, views)
+        return views
+
+    def _atom_counts(self) -> tuple[int, int]:
+        """(nlocal, nmax) through c_int views of the Atom object's members (valid as long as the Atom object: a
+        command such as `clear` replaces it, so commands drop the views)."""
+        if self._counts is None:
+            p = [self._c_global(self._lmp.lmp, k) for k in (b"nlocal", b"nmax")]
+            if not all(p):
+                return 0, 0
+            self._counts = tuple(ctypes.c_int.from_address(a) for a in p)
+        return self._counts[0].value, self._counts[1].value
+
+    def _view(self, name: str, n: int) -> np.ndarray:
         if name == "mass":
             if self._lmp.extract_atom("rmass") is not None:
                 name = "rmass"
@@ -240,88 +260,38 @@ class LammpsEngine:
         if n == 0:
             return np.zeros((0, 3) if name in _VECTORS else (0,))
         p = self._c_atom(self._lmp.lmp, name.encode())
-        data = ctypes.c_void_p.from_address(p).value if name in _VECTORS else p  # rows of a 2-D array are contiguous
-        dims = {"dim": 3} if name in _VECTORS else {}
-        return _reused_view(self._views, name, data, n, lambda: self._lmp.numpy.extract_atom(name, nelem=n, **dims))
+        vector = name in _VECTORS
+        data = ctypes.c_void_p.from_address(p).value if vector else p  # rows of a 2-D array are contiguous
+        return reused_view(self._views, name, data, n, lambda: self._lmp.numpy.extract_atom(
+            name, nelem=n, **({"dim": 3} if vector else {})))
 
     # -- external forces -----------------------------------------------------------------------------------------
     def set_external_force(self, group: str, callback: ForceCallback, every: int = 1) -> None:
-        """Add ``callback(engine) -> (nlocal, 3)`` forces to the atoms of `group`.
+        """Add the forces of `callback` to the atoms of `group`: ``callback(engine) -> (nlocal, 3)``, or
+        ``callback(engine, out)`` writing into fix external's own array (see :mod:`aeolian.engines.external`).
 
         The callback is called once at each step that is a multiple of `every` (and at the start of the first run
         after this call); its forces act at every step until the next call. Calling again for the same group
         replaces the callback. Timing: the call at step n runs inside step n's force computation, so its force
         enters both half-kicks around t_n (f_n ... f_{n+every-1})."""
-        every = int(every)
-        if every < 1:
-            raise ValueError(f"every={every} must be >= 1 (steps between callback calls)")
-        if not callable(callback):
-            raise ValueError(f"callback {callback!r} is not callable; pass a function engine -> (nlocal, 3) array")
+        entry = ExternalForce(self, callback, every, stop=self._lmp.force_timeout)
         fid = "aeolian_ext_" + re.sub(r"\W", "_", group)
         if fid in self._ext:
             self.command(f"unfix {fid}")
-        self.command(f"fix {fid} {group} external pf/callback {every} 1")
-        entry = {"callback": callback, "every": every, "called": False}
-        # Registered through the C library with a ctypes function of our own: the lammps module's wrapper builds three
-        # numpy arrays (ids, x, fext) from raw pointers on every call, ~20 us on caches the steps have just evicted;
-        # here the force array's view is reused while its address and nlocal stay the same.
-        entry["cfunc"] = self._lmp.FIX_EXTERNAL_CALLBACK_FUNC(self._wrap(fid, entry))  # kept alive with the entry
+        self.command(f"fix {fid} {group} external pf/callback {entry.every} 1")
         self._ext[fid] = entry
-        self._lmp.lib.lammps_set_fix_external_callback(self._lmp.lmp, fid.encode(), entry["cfunc"], None)
-
-    def _wrap(self, fid: str, entry: dict):
-        def wrapper(_caller, ntimestep, nlocal, _tag, _x, fext_ptr):
-            entry["called"] = True
-            fext = self._fext_view(entry, fext_ptr, nlocal)
-            if self._cb_error is not None:
-                fext[:] = 0.0
-                return
-            # the setup of a run after commands calls post_force again at the step the last run ended on: keep the
-            # forces of that call (fext persists) unless atoms came or went since (nlocal: this rank's count, given)
-            stamp = (ntimestep, nlocal)
-            if entry.get("stamp") == stamp:
-                return
-            entry["stamp"] = stamp
-            try:
-                fext[:] = self._forces(entry["callback"], nlocal)
-            except BaseException as exc:  # LAMMPS would print and ignore it: keep it and stop the run
-                fext[:] = 0.0
-                self._cb_error = exc
-                self._lmp.force_timeout()
-        return wrapper
-
-    @staticmethod
-    def _fext_view(entry: dict, fext_ptr, nlocal: int) -> np.ndarray:
-        """(nlocal, 3) view of fix external's force array (double **, rows contiguous), cached per address."""
-        data = ctypes.c_void_p.from_address(ctypes.cast(fext_ptr, ctypes.c_void_p).value).value if nlocal else 0
-        return _reused_view(entry, "fext", data, nlocal, lambda: (
-            np.frombuffer((ctypes.c_double * (3 * nlocal)).from_address(data), dtype=float).reshape(nlocal, 3)
-            if nlocal else np.zeros((0, 3))))
-
-    def _forces(self, callback: ForceCallback, nlocal: int) -> np.ndarray:
-        out = np.asarray(callback(self), dtype=float)
-        if out.shape != (nlocal, 3):
-            raise EngineError(f"the external-force callback returned shape {out.shape}; it must return "
-                              f"({nlocal}, 3) forces for the local atoms in local order")
-        return out
+        # the caller pointer is unused but must not be NULL (fix external's init takes NULL for "no callback set")
+        self._c_set_callback(self._lmp.lmp, fid.encode(), entry.address, entry.address)
 
     def _prime_callbacks(self) -> None:
         """First run after set_external_force at a step not a multiple of `every`: call the callback now so the
         forces act from the first step (LAMMPS itself would wait for the next multiple)."""
         step = self.step()
         for fid, entry in self._ext.items():
-            if entry["called"] or (self._dirty and step % entry["every"] == 0):
+            if entry.called or (self._dirty and step % entry.every == 0):
                 continue  # the setup of this run calls it
-            fext = self._lmp.numpy.fix_external_get_force(fid)
-            entry["stamp"] = (step, self.natoms())
-            try:
-                fext[:] = self._forces(entry["callback"], self.nlocal())
-            except EngineError:
-                raise
-            except Exception as exc:
-                raise EngineError(f"the external-force callback raised {type(exc).__name__}: {exc} "
-                                  f"(before step {self.step()}); fix the callback") from exc
-            entry["called"] = True
+            p = self._lmp.numpy.fix_external_get_force(fid)  # numpy view of fexternal, nlocal rows
+            entry.prime(np.asarray(p), step)
 
     def close(self) -> None:
         """Destroy the LAMMPS instance (idempotent)."""

@@ -9,15 +9,12 @@ build lacks are refused in Python, before LIGGGHTS sees them.
 Arrays are views of the local atoms in LIGGGHTS' local order, built from the row pointer of the first row of a
 ``double**`` (contiguity is checked); valid until the next command or run.
 
-External forces: LIGGGHTS has no force callback in its C API, so a per-atom vector ``fix property/atom`` holds the
-force, atom-style variables read it and ``fix addforce`` applies it to the group. :meth:`LiggghtsEngine.run` runs
-in chunks of `every` steps (``run N pre no post no``) and calls the callback before each chunk (state x(t_n), v(t_n)).
-A ``pre no`` run computes no forces before its first half-kick, which would therefore use the previous chunk's force;
-the difference (F_new - F_old) is added to the stored total force so the kick uses the new one (exact velocity
-Verlet with the force held over the chunk). Known LIGGGHTS 3.8 facts: the ``run 0`` after defining the
-property/atom fix reallocates its storage (values written before are lost, so one is done at definition); there is
-no ``fix wall/reflect``; random seeds must be primes > 10000; the property/atom syntax is
-``fix ID group property/atom NAME vector no no no 0 0 0`` (one name for all components).
+External forces: ``fix external pf/callback`` as in LAMMPS (:mod:`aeolian.engines.external`). LIGGGHTS 3.8's C
+library cannot register the callback, so :meth:`LiggghtsEngine.set_external_force` calls the C++ methods the library
+exports (Modify::find_fix_id_style, FixExternal::set_callback), after checking the objects against 3.8.0's layout.
+Unlike LAMMPS it cannot end a run from a failing callback (no timeout): the run's remaining steps go on without the
+force and the error is raised when it returns. Known LIGGGHTS 3.8 facts: there is no ``fix wall/reflect``; random
+seeds must be primes > 10000.
 """
 
 from __future__ import annotations
@@ -37,6 +34,7 @@ import numpy as np
 
 from ._mpi import claim
 from .base import EngineError, ForceCallback
+from .external import ExternalForce, reused_view, rows
 
 LIBRARY = os.environ.get("AEOLIAN_LIGGGHTS_LIB", "libliggghts.so.3")
 _FIX_INSTALL = ("install Debian's LIGGGHTS: `sudo apt-get install --no-install-recommends liggghts libliggghts3 "
@@ -49,9 +47,8 @@ REQUIRED_STYLES: tuple[tuple[str, str], ...] = (
     ("gran_tangential", "history"),
     ("fix", "wall/gran"),
     ("fix", "freeze"),
-    ("fix", "property/atom"),
     ("fix", "property/global"),
-    ("fix", "addforce"),
+    ("fix", "external"),
     ("fix", "nve/sphere"),
     ("fix", "gravity"),
 )
@@ -228,7 +225,8 @@ class LiggghtsEngine:
         self._ptr = ptr
         self.log_path = str(log) if log else None
         self._dirty = True
-        self._ext: dict[str, dict] = {}
+        self._ext: dict[str, ExternalForce] = {}  # fix id -> its callback
+        self._views: dict[str, tuple[int, int, np.ndarray]] = {}  # name -> (data address, nlocal, numpy view)
         self.commands(["variable aeolian_step equal step", "variable aeolian_time equal time"])
 
     # -- information -------------------------------------------------------------------------------------------
@@ -298,17 +296,6 @@ class LiggghtsEngine:
         self._lib.lammps_free(p)
         return float(value)
 
-    def _atom_variable(self, name: str, group: str) -> np.ndarray:
-        """An atom-style variable over the local atoms (0 outside `group`)."""
-        p = self._lib.lammps_extract_variable(self._ptr, name.encode(), group.encode())
-        if not p:
-            raise EngineError(f"LIGGGHTS cannot evaluate atom variable {name!r} on group {group!r}; "
-                              f"define the group first")
-        n = self.nlocal()
-        out = np.ctypeslib.as_array(ctypes.cast(p, _c_double_p), shape=(n,)).copy() if n else np.zeros(0)
-        self._lib.lammps_free(p)
-        return out
-
     def natoms(self) -> int:
         return int(self._lib.lammps_get_natoms(self._ptr))
 
@@ -336,7 +323,14 @@ class LiggghtsEngine:
     def array(self, name: str) -> np.ndarray:
         """Per-atom array of the local atoms: 'x', 'v', 'f', 'omega', 'torque' (nlocal, 3); 'id', 'type', 'radius',
         'mass' (nlocal,); 'mass' is per-atom (rmass) where the atom style has it, else a copy of the per-type mass."""
+        return self._view(name, self.nlocal())
+
+    def arrays(self, *names: str) -> tuple[np.ndarray, ...]:
+        """Several per-atom arrays at once, as :meth:`array` (one atom count)."""
         n = self.nlocal()
+        return tuple([self._view(name, n) for name in names])
+
+    def _view(self, name: str, n: int) -> np.ndarray:
         if name == "mass":
             if self._lib.lammps_extract_atom(self._ptr, b"rmass"):
                 name = "rmass"
@@ -344,12 +338,14 @@ class LiggghtsEngine:
                 per_type = ctypes.cast(self._atom_pointer("mass"), _c_double_p)
                 return np.array([per_type[t] for t in self.array("type")])
         p = self._atom_pointer(name)
-        if name in _VECTORS:
-            return _rows_view(p, n, 3, name)
         if n == 0:
-            return np.zeros(0, dtype=np.int32 if name in _INTS else float)
+            return np.zeros((0, 3)) if name in _VECTORS else np.zeros(0, dtype=np.int32 if name in _INTS else float)
+        if name in _VECTORS:  # a double**: cached per first-row address (the callback asks for the same every call)
+            data = ctypes.c_void_p.from_address(p).value
+            return reused_view(self._views, name, data, n, lambda: _rows_view(p, n, 3, name))
         ctype = ctypes.c_int if name in _INTS else ctypes.c_double
-        return np.ctypeslib.as_array(ctypes.cast(p, ctypes.POINTER(ctype)), shape=(n,))
+        return reused_view(self._views, name, p, n, lambda: np.ctypeslib.as_array(
+            ctypes.cast(p, ctypes.POINTER(ctype)), shape=(n,)))
 
     def gather(self, name: str, count: int) -> np.ndarray:
         """Per-atom doubles `name` of all atoms ordered by atom id (ids must be 1..N), shape (N, count)."""
@@ -368,91 +364,82 @@ class LiggghtsEngine:
 
     # -- external forces -----------------------------------------------------------------------------------------
     def set_external_force(self, group: str, callback: ForceCallback, every: int = 1) -> None:
-        """Add ``callback(engine) -> (nlocal, 3)`` forces to the atoms of `group`.
+        """Add the forces of `callback` to the atoms of `group`: ``callback(engine) -> (nlocal, 3)``, or
+        ``callback(engine, out)`` writing into fix external's own array (see :mod:`aeolian.engines.external`).
 
-        The callback is called between runs, at the steps n that are multiples of `every` (and at the start of the
-        first run after this call), with the state x(t_n), v(t_n); its force acts over [t_n, t_n + every dt] (the
-        half-kick correction makes the switch exact at t_n). Calling again for the same group replaces it. The
-        property/atom fix is created with a `run 0`, so call this once the system is fully defined."""
-        every = int(every)
-        if every < 1:
-            raise ValueError(f"every={every} must be >= 1 (steps between callback calls)")
-        if not callable(callback):
-            raise ValueError(f"callback {callback!r} is not callable; pass a function engine -> (nlocal, 3) array")
-        tag = re.sub(r"\W", "_", group)
-        fid, store = f"aeolian_ext_{tag}", f"aeolian_F_{tag}"
-        if fid not in self._ext:
-            self.commands([
-                f"fix {store} all property/atom {store} vector no no no 0. 0. 0.",
-                f"variable {store}_x atom f_{store}[1]",
-                f"variable {store}_y atom f_{store}[2]",
-                f"variable {store}_z atom f_{store}[3]",
-                "variable aeolian_one atom 1",
-                f"fix {fid} {group} addforce v_{store}_x v_{store}_y v_{store}_z",
-                "run 0 post no",  # allocates the property/atom storage for good (values written before are lost)
-            ])
-        self._ext[fid] = {"callback": callback, "every": every, "store": store, "group": group, "called": False}
+        The callback is called once at each step that is a multiple of `every` (and at the start of the first run
+        after this call); its forces act at every step until the next call. Calling again for the same group
+        replaces the callback. Timing as in LAMMPS: the call at step n runs inside step n's force computation, so
+        its force enters both half-kicks around t_n."""
+        entry = ExternalForce(self, callback, every)  # LIGGGHTS cannot cut a run short: no `stop`
+        fid = "aeolian_ext_" + re.sub(r"\W", "_", group)
+        if fid in self._ext:
+            self.command(f"unfix {fid}")
+        self.command(f"fix {fid} {group} external pf/callback {entry.every} 1")
+        entry.fexternal = self._fix_external(fid, entry)
+        self._ext[fid] = entry
 
-    def _store_view(self, store: str) -> np.ndarray:
-        p = self._lib.lammps_extract_fix(self._ptr, store.encode(), 1, 2, 0, 0)
-        if not p:
-            raise EngineError(f"LIGGGHTS fix {store} has no per-atom array")
-        return _rows_view(p, self.nlocal(), 3, f"fix {store}")
+    def _fix_external(self, fid: str, entry: ExternalForce) -> int:
+        """Register `entry` with the FixExternal object of fix `fid`; return the address of its ``fexternal``.
 
-    def _apply(self, entry: dict) -> None:
-        """Call the callback; store its forces (masked to the group) and correct the stored total force."""
-        n = self.nlocal()
+        The C library has no call for it, so the C++ methods the library exports are used: Modify::find_fix_id_style
+        on the LAMMPS object's `modify` (the 11th pointer of class LAMMPS), then FixExternal::set_callback. Every
+        step is checked against LIGGGHTS 3.8.0's layout (vtables, the back pointer to the LAMMPS object, the fix's
+        Ncall and Napply) before anything is written, and fails with EngineError otherwise."""
+        lib, lmp = self._lib, self._ptr.value
+        word = lambda address: ctypes.c_void_p.from_address(address).value  # noqa: E731
+        vtable = lambda name: ctypes.addressof(ctypes.c_char.in_dll(lib, name)) + 16  # noqa: E731 (Itanium ABI)
+        layout = ("this LIGGGHTS build's {} does not have the layout of LIGGGHTS-PUBLIC 3.8.0, which the external "
+                  "force relies on; " + _FIX_INSTALL)
         try:
-            out = np.asarray(entry["callback"](self), dtype=float)
-        except EngineError:
-            raise
-        except Exception as exc:
-            raise EngineError(f"the external-force callback raised {type(exc).__name__}: {exc} "
-                              f"(at step {self.step()}); fix the callback") from exc
-        if out.shape != (n, 3):
-            raise EngineError(f"the external-force callback returned shape {out.shape}; it must return "
-                              f"({n}, 3) forces for the local atoms in local order")
-        new = out * self._in_group(entry)[:, None]
-        stored = self._store_view(entry["store"])
-        if not self._dirty:  # a `pre no` run kicks first with the stored f: give it the new external force
-            self.array("f")[:] += new - stored
-        stored[:] = new
-        entry["called"] = True
+            modify = word(lmp + 10 * ctypes.sizeof(ctypes.c_void_p))
+            if not modify or word(modify) != vtable("_ZTVN9LAMMPS_NS6ModifyE") or word(modify + 8) != lmp:
+                raise EngineError(layout.format("class LAMMPS"))
+            find = lib["_ZN9LAMMPS_NS6Modify17find_fix_id_styleEPKcS2_"]
+            find.argtypes, find.restype = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_char_p], ctypes.c_void_p
+            fix = find(modify, fid.encode(), b"external")
+            if not fix or word(fix) != vtable("_ZTVN9LAMMPS_NS11FixExternalE"):
+                raise EngineError(layout.format(f"fix {fid}"))
+            set_callback = lib["_ZN9LAMMPS_NS11FixExternal12set_callbackEPFvPvliPiPPdS4_ES1_"]
+        except (AttributeError, ValueError) as exc:  # a symbol is missing
+            raise EngineError(layout.format(f"library ({exc})")) from None
+        set_callback.argtypes, set_callback.restype = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p], None
+        set_callback(fix, entry.address, fix)  # the fix itself as the caller pointer: a value to find it by
+        # members after class Fix: double **fexternal; int mode, ncall, napply; FnPtr callback; void *ptr_caller
+        words = (ctypes.c_void_p * 512).from_address(fix)
+        for k in range(4, 511):
+            if words[k] == entry.address and words[k + 1] == fix:
+                mode, ncall, napply = (ctypes.c_int * 3).from_address(fix + 8 * (k - 2))
+                if (mode, ncall, napply) == (0, entry.every, 1):
+                    return fix + 8 * (k - 3)
+        raise EngineError(layout.format(f"fix {fid}'s members"))
 
-    def _in_group(self, entry: dict) -> np.ndarray:
-        """1.0 for the local atoms in the entry's group, else 0.0, from the per-atom group bitmask ('mask').
-
-        The group's bit is found once, from one evaluation of an atom variable on the group (the C library has no
-        group lookup); evaluating it on every call cost an allocation and a parse of the variable each time."""
-        if "bit" not in entry:
-            inside = self._atom_variable("aeolian_one", entry["group"])
-            mask = self.array("mask")
-            bits = [b for b in range(32) if np.array_equal((mask >> b) & 1, inside.astype(mask.dtype))]
-            # ambiguous (e.g. an empty group, or one that is all atoms): None, the variable is evaluated every call
-            entry["bit"] = np.int32(1 << bits[0]) if len(bits) == 1 else None
-            return inside
-        if entry["bit"] is None:
-            return self._atom_variable("aeolian_one", entry["group"])
-        return ((self.array("mask") & entry["bit"]) != 0).astype(float)
+    def _prime_callbacks(self) -> None:
+        """First run after set_external_force at a step not a multiple of `every`: call the callback now so the
+        forces act from the first step (LIGGGHTS itself would wait for the next multiple)."""
+        step = self.step()
+        for entry in self._ext.values():
+            if entry.called or (self._dirty and step % entry.every == 0):
+                continue  # the setup of this run calls it
+            fext = rows(ctypes.c_void_p.from_address(entry.fexternal).value, self.nlocal(), {})
+            entry.prime(fext, step)
 
     def run(self, nsteps: int) -> None:
-        """Advance `nsteps` steps, in chunks at the external-force call steps (full setup only after commands)."""
+        """Advance `nsteps` time steps (full setup only when a command changed the system since the last run).
+
+        A failing callback cannot end the run early (LIGGGHTS has no timeout): the run's remaining steps go on
+        without the external force, and the callback's exception is raised as EngineError when the run returns."""
         nsteps = int(nsteps)
         if nsteps < 0:
             raise ValueError(f"nsteps={nsteps} must be >= 0")
-        left, first = nsteps, True
-        while first or left > 0:
-            first = False
-            step = self.step()
-            chunk = left
-            for entry in self._ext.values():
-                if not entry["called"] or step % entry["every"] == 0:
-                    self._apply(entry)
-                chunk = min(chunk, entry["every"] - step % entry["every"])
-            pre = "yes" if self._dirty else "no"
-            self._lib.lammps_command(self._ptr, f"run {chunk} pre {pre} post no".encode())
-            self._dirty = False
-            left -= chunk
+        self._prime_callbacks()
+        pre = "yes" if self._dirty else "no"
+        self._lib.lammps_command(self._ptr, f"run {nsteps} pre {pre} post no".encode())
+        self._dirty = False
+        for entry in self._ext.values():
+            if entry.error is not None:
+                self._dirty = True
+                entry.raise_error(self.step())
 
     def close(self) -> None:
         """Destroy the LIGGGHTS instance (idempotent). MPI stays initialised for the life of the process."""
