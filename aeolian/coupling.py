@@ -29,15 +29,15 @@ and the runner stops with it. Natural units: d = rho_p = g~ = 1; fluid density 1
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from aeolian import kernels
+from aeolian import kernels, wind
 from aeolian.scene import Scene
 
 KAPPA = 0.4
 _WEIGHT = kernels.COUPLE_PARAMS.index("weight")
+_V_LIMIT2 = kernels.COUPLE_PARAMS.index("v_limit2")
 
 
 class BlowUp(RuntimeError):
@@ -69,30 +69,6 @@ def drag_force(u_r: np.ndarray, diameter: np.ndarray, s: float, nu: float,
     return (math.pi / (8.0 * s)) * (diameter**2 * cd_speed)[:, None] * u_r
 
 
-@dataclass
-class Sample:
-    """Sums of the time-series diagnostics over the callback calls since the last row."""
-    n: int = 0
-    Q: float = 0.0
-    moving: float = 0.0
-    glued_fx: float = 0.0
-    drag_fx: float = 0.0
-    zmax: float = 0.0
-
-    def add(self, Q: float, moving: float, glued_fx: float, drag_fx: float, zmax: float) -> None:
-        self.n += 1
-        self.Q += Q
-        self.moving += moving
-        self.glued_fx += glued_fx
-        self.drag_fx += drag_fx
-        self.zmax += zmax
-
-    def means(self) -> dict:
-        n = max(self.n, 1)
-        return {"Q": self.Q / n, "moving": self.moving / n, "glued_fx": self.glued_fx / n,
-                "drag_fx": self.drag_fx / n, "zmax": self.zmax / n, "samples": self.n}
-
-
 class Coupler:
     """Drag from the wind, wind from the drag. Call it as the engine's external-force callback on group 'mobile'.
 
@@ -118,18 +94,19 @@ class Coupler:
         # update is stable for wind_every*dt/window < 2/(1 + G)).
         re_c, cd_inf, m = self.law
         params = {"dz": dz, "s": self.s, "nu": self.nu, "re_c": re_c, "cd_inf": cd_inf, "m": m,
-                  "v_moving2": (0.1 * self.u_star) ** 2, "weight": 0.0, "inv_cell_volume": 1.0 / (self.area * dz)}
+                  "v_moving2": (0.1 * self.u_star) ** 2, "weight": 0.0, "inv_cell_volume": 1.0 / (self.area * dz),
+                  "v_limit2": 0.0}
         self._params = np.array([params[k] for k in kernels.COUPLE_PARAMS])
         self.weight = min(1.0, scene.coupling.every * scene.dt / scene.coupling.window)
         self._rough = scene.wind.closure == "fully_rough"
         self.fema = np.zeros(nb)
         self.zsema = 0.0
         self.calls = 0
-        self.solver = _wind_solver(scene, self.edges)
+        self.solver, self._nodes = _wind_solver(scene, self.edges)
         self.z_s = 0.0
         self.u = self._solve(np.zeros(nb + 1), 0.0)  # law of the wall until grains take momentum
         self.v_limit = 2.0 * float(np.max(self.u)) + 20.0
-        self.sample = Sample()
+        self._sums = np.zeros(len(kernels.COUPLE_SUMS))  # time-series sums since the last row, added by the kernel
         self.failure: str | None = None
         self.profiles = profiles  # optional aeolian.profiles.ProfileAccumulator fed in-situ
         self.profile_every_calls = 0  # set with `profiles` by the runner: a frame every this many calls
@@ -150,9 +127,18 @@ class Coupler:
     def weight(self, value: float) -> None:
         self._params[_WEIGHT] = value
 
+    @property
+    def v_limit(self) -> float:
+        """Speed beyond which a grain means an energy jump (a blow-up): twice the top wind speed + 20."""
+        return math.sqrt(self._params[_V_LIMIT2])
+
+    @v_limit.setter
+    def v_limit(self, value: float) -> None:
+        self._params[_V_LIMIT2] = value * value
+
     # ---------------------------------------------------------------- wind
     def _solve(self, taug: np.ndarray, z_s: float) -> np.ndarray:
-        return np.asarray(self.solver(taug, z_s), dtype=float)
+        return edge_wind(self.solver, self._nodes, self.edges, taug, z_s)
 
     def taug_profile(self) -> np.ndarray:
         """tau_g on the grid edges from the window-mean force density: int_z^top f_x dz' (sum from the top)."""
@@ -162,15 +148,17 @@ class Coupler:
         # The averaged tau_g is clipped to [0, tau] (a guard, counted in `clipped`): a steady wind has
         # 0 <= tau_f <= tau at every height, so u_x stays between 0 and the law of the wall even in a transient.
         # Mixing length: no fluid stress up to the wall z_w (tau_g = tau there): u_x = 0, l_m = 0 below it.
-        if self._rough:
-            wall = -1.0
-        else:
-            self.z_w = max(0.0, self.z_b - self.wall_depth)
-            wall = self.z_w + 1e-9
-        self.last_taug, clipped = kernels.stress_from_density(self.fema, self.dz, 0.0, self.tau, wall, self.edges)
-        self.clipped += clipped
         self.z_s = self.zsema
-        self.u = self._solve(self.last_taug, self.z_s)
+        if self._rough:
+            self.last_taug, clipped = kernels.stress_from_density(self.fema, self.dz, 0.0, self.tau, -1.0, self.edges)
+            self.u = self._solve(self.last_taug, self.z_s)
+        else:  # the same steps in one compiled call (at every wind update; ~170 us of glue around the march before)
+            self.z_w = max(0.0, self.z_b - self.wall_depth)
+            sv = self.solver
+            self.last_taug, self._u, self._du, clipped = kernels.wind_from_density(
+                self.fema, self.dz, self.tau, self.z_w + 1e-9, self.edges, self._nodes, sv.s, sv.nu, sv.Rc, sv.kappa,
+                sv.substeps, wind.GRADED_PIECES)  # Eq. S2
+        self.clipped += clipped
 
     def wind_at(self, z: np.ndarray) -> np.ndarray:
         """u_x at heights z, linear between the uniform grid's edges (constant beyond its ends)."""
@@ -190,27 +178,25 @@ class Coupler:
         self._du = np.diff(self._u)
 
     # ---------------------------------------------------------------- callback
-    def __call__(self, engine) -> np.ndarray:
-        # Views of the engine's arrays, read only. One compiled call (aeolian.kernels.couple) does the guards, the
-        # drag, the force binning, its moving average and the sums of the time series: the numpy form of the same
-        # arithmetic was ~40 array passes whose fixed cost the engine's steps between two calls did not amortise,
-        # and every Python-level operation here is slow on the caches those steps have just evicted.
-        x, v = engine.array("x"), engine.array("v")
-        n = x.shape[0]
+    def __call__(self, engine, out: np.ndarray | None = None) -> np.ndarray:
+        # Views of the engine's arrays, read only; the forces go into `out` (the engine's own force array, given by
+        # the engines: aeolian.engines.external) or a new array. One compiled call (aeolian.kernels.couple) does the
+        # guards, the drag, the force binning, its moving average and the sums of the time series: the numpy form
+        # of the same arithmetic was ~40 array passes whose fixed cost the engine's steps between two calls did not
+        # amortise, and every Python-level operation here is slow on the caches those steps have just evicted.
+        x, v, radius, types, f = engine.arrays("x", "v", "radius", "type", "f")
+        forces = np.empty((x.shape[0], 3)) if out is None else out
         if self.failure is not None:
-            return np.zeros((n, 3))
-        radius = engine.array("radius")
-        forces = np.empty((n, 3))
-        finite, v2max, q, moving, glued_fx, drag_fx, zmax, nmobile = kernels.couple(
-            x, v, radius, engine.array("type"), engine.array("f"), self._u, self._du, self._params, forces,
-            self.fema)  # Eq. S1 drag on every mobile grain; Eq. S5 numerator
-        self._check(finite, v2max, engine)
-        if self.failure is not None:
-            return np.zeros((n, 3))
+            forces[:] = 0.0
+            return forces
+        finite, v2max = kernels.couple(x, v, radius, types, f, self._u, self._du, self._params, forces, self.fema,
+                                       self._sums)  # Eq. S1 drag; Eq. S5 sums
+        if not finite or v2max > self._params[_V_LIMIT2]:  # the kernel zeroed the forces and kept the average
+            self._check(finite, v2max, engine)
+            return forces
         z = x[:, 2]
         if self._rough:
             self.zsema += self.weight * (self.surface_zs(z, np.sqrt(np.einsum("ij,ij->i", v, v))) - self.zsema)
-        self.sample.add(q / self.area, moving, glued_fx / self.area, drag_fx / self.area, zmax if nmobile else 0.0)
         if self.profiles is not None and self.profile_every_calls and self.calls % self.profile_every_calls == 0 \
                 and engine.step() >= self.profile_start_step:
             self.profiles.add_frame(z, radius, v)
@@ -233,7 +219,7 @@ class Coupler:
         return rough_surface_height(z, speed, self.u_star, 0.1) if z.size else 0.0
 
     def _check(self, finite: bool, v2max: float, engine) -> None:
-        """Blow-up guards, from the kernel's scan: all positions and velocities finite, the largest |v|^2."""
+        """The blow-up message, when the kernel's scan found a non-finite position or velocity, or |v| beyond v_limit."""
         if not finite:
             self.failure = (f"blow-up: NaN/inf in grain positions or velocities at step {engine.step()}: the contact "
                             f"integration diverged; lower time.dt (the engine runs with {engine.dt():.4g}, t_c/20 = "
@@ -279,8 +265,13 @@ class Coupler:
         self.update_wind()
 
     def pop_sample(self) -> dict:
-        out = self.sample.means()
-        self.sample = Sample()
+        """Means of the time-series diagnostics over the calls since the last pop (per bed area where a sum of forces
+        or of V v_x), and their number; then starts the next sums."""
+        calls, q, moving, glued_fx, drag_fx, zmax = self._sums
+        n = max(calls, 1.0)
+        out = {"Q": q / (n * self.area), "moving": moving / n, "glued_fx": glued_fx / (n * self.area),
+               "drag_fx": drag_fx / (n * self.area), "zmax": zmax / n, "samples": int(calls)}
+        self._sums[:] = 0.0
         return out
 
     def state(self) -> dict:
@@ -319,12 +310,14 @@ def solve_nodes(edges: np.ndarray, fine_top: float, stretch: float = 1.1) -> np.
 
 
 def _wind_solver(scene: Scene, edges: np.ndarray):
-    """A function (tau_g on the edges, z_s) -> u_x on the edges, from aeolian.wind.WindSolver, solved on a grid
-    that is fine up to bed_depth + 20 and stretched above (solve cost ~ nodes), interpolated back to the edges."""
-    from aeolian import wind
-
+    """The scene's aeolian.wind.WindSolver on the solve nodes edges[idx] (fine up to bed_depth + 20, stretched
+    above: solve cost ~ nodes), and idx."""
     w = scene.wind
     idx = solve_nodes(edges, scene.domain.bed_depth + 20.0)
-    zn = edges[idx]
-    solver = wind.WindSolver(zn, scene.fluid.s, scene.fluid.tau, scene.nu, closure=w.closure, Rc=w.Rc, z0=w.z0)
-    return lambda taug, z_s: np.interp(edges, zn, solver.velocity(taug[idx], z_s))
+    return wind.WindSolver(edges[idx], scene.fluid.s, scene.fluid.tau, scene.nu, closure=w.closure, Rc=w.Rc,
+                           z0=w.z0), idx
+
+
+def edge_wind(solver, idx: np.ndarray, edges: np.ndarray, taug: np.ndarray, z_s: float) -> np.ndarray:
+    """u_x on the edges from tau_g on the edges: solved on the nodes edges[idx], linear between them."""
+    return np.interp(edges, edges[idx], solver.velocity(taug[idx], z_s))

@@ -84,24 +84,27 @@ def wind_cell(z: float, dz: float, ncell: int) -> tuple:
 
 #: layout of the `params` array of :func:`couple` (one array instead of nine scalars: each argument of a compiled
 #: call costs its type check, which on the caches the engine's steps have just evicted is not negligible)
-COUPLE_PARAMS = ("dz", "s", "nu", "re_c", "cd_inf", "m", "v_moving2", "weight", "inv_cell_volume")
+COUPLE_PARAMS = ("dz", "s", "nu", "re_c", "cd_inf", "m", "v_moving2", "weight", "inv_cell_volume", "v_limit2")
+#: layout of the `sums` array of :func:`couple`: the time-series sums over the calls since the last series row
+COUPLE_SUMS = ("calls", "Q", "moving", "glued_fx", "drag_fx", "zmax")
 
 
 @_jit
-def couple(x, v, radius, types, f, u, du, params, forces, fema) -> tuple:
+def couple(x, v, radius, types, f, u, du, params, forces, fema, sums) -> tuple:
     """The coupling callback's work on the local grains, in one pass.
 
     For each grain: the blow-up guards (positions and velocities finite, the largest |v|^2); a grain that is not
-    finite is skipped (no index is computed from a NaN) and at the end `forces` is zeroed and the average left as it
-    was. For each mobile grain (type 1): u_x at its centre, linear on the wind grid (u on the edges, du = diff(u),
+    finite is skipped (no index is computed from a NaN). If any grain is not finite or faster than
+    sqrt(v_limit2), `forces` is zeroed at the end and the average and the sums are left as they were. For each mobile grain (type 1): u_x at its centre, linear on the wind grid (u on the edges, du = diff(u),
     cells from wind_cell); the Eq. S1 drag F = pi/(8 s) d^2 C_d |u_r| u_r with
     C_d |u_r| = ((Re_c nu/d)^(1/m) + (C_d_inf |u_r|)^(1/m))^m, finite at u_r = 0; F_x summed per wind-grid cell.
     Glued grains (type 2) take no drag. Then the moving average of the force density (per unit volume):
     fema += weight (F_x per cell * inv_cell_volume - fema).
-    Returns (finite, max |v|^2, sum V v_x of mobile grains [Eq. S5 numerator], mobile grains with |v|^2 >
-    v_moving2, streamwise force on the glued grains from `f`, total F_x, highest mobile centre, mobile grains)."""
+    Added to `sums` (layout COUPLE_SUMS): one call, sum V v_x of the mobile grains [Eq. S5 numerator], the mobile
+    grains with |v|^2 > v_moving2, the streamwise force on the glued grains from `f`, the total drag F_x, and the
+    highest mobile centre (0 if none). Returns (finite, max |v|^2)."""
     dz, s, nu, re_c, cd_inf, m = params[0], params[1], params[2], params[3], params[4], params[5]
-    v_moving2, weight, inv_vol = params[6], params[7], params[8]
+    v_moving2, weight, inv_vol, v_limit2 = params[6], params[7], params[8], params[9]
     ncell = fema.size
     cells = np.zeros(ncell)
     pref = math.pi / (8.0 * s)
@@ -150,12 +153,18 @@ def couple(x, v, radius, types, f, u, du, params, forces, fema) -> tuple:
             moving += 1
         zmax = max(zmax, z)
         nmobile += 1
-    if not finite:
+    if not finite or v2max > v_limit2:
         forces[:] = 0.0
-        return False, v2max, 0.0, 0, 0.0, 0.0, 0.0, 0
+        return finite, v2max
     for k in range(ncell):
         fema[k] += weight * (cells[k] * inv_vol - fema[k])
-    return True, v2max, qsum * (4.0 / 3.0 * math.pi), moving, glued_fx, drag_fx, zmax, nmobile
+    sums[0] += 1.0
+    sums[1] += qsum * (4.0 / 3.0 * math.pi)
+    sums[2] += moving
+    sums[3] += glued_fx
+    sums[4] += drag_fx
+    sums[5] += zmax if nmobile else 0.0
+    return True, v2max
 
 
 @_jit
@@ -248,13 +257,29 @@ def march_eq_s2(z, T, nu: float, Rc: float, kappa: float, m: int, graded) -> np.
     return out
 
 
+@_jit
+def wind_from_density(fema, dz: float, tau: float, wall: float, edges, idx, s: float, nu: float, Rc: float,
+                      kappa: float, m: int, graded) -> tuple:
+    """The mixing-length wind update of the coupling loop in one call: tau_g on the edges from the window-mean force
+    density (stress_from_density: clipped to [0, tau], tau at and below `wall`), the kinematic fluid stress
+    T = s (tau - tau_g) on the solve nodes edges[idx], the Eq. S2 march there (march_eq_s2, m substeps), and u_x
+    linear between the nodes back on the edges. Returns (tau_g, u_x, diff(u_x), clipped edges)."""
+    taug, clipped = stress_from_density(fema, dz, 0.0, tau, wall, edges)
+    zn = edges[idx]
+    un = march_eq_s2(zn, s * (tau - taug[idx]), nu, Rc, kappa, m, graded)
+    u = np.interp(edges, zn, un)
+    return taug, u, np.diff(u), clipped
+
+
 def warm_up() -> None:
     """Load (or compile) the kernels for the argument types the engines hand over, so that the first coupling call
     of a run does not pay it: ~0.8 s per process from the cache (numba's start-up), seconds when compiling."""
     x, v, f = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3))
     r, u = np.full(2, 0.5), np.linspace(0.0, 1.0, 3)
     for types in (np.ones(2, np.int32), np.ones(2, np.int64)):
-        couple(x, v, r, types, f, u, np.diff(u), np.ones(len(COUPLE_PARAMS)), np.empty((2, 3)), np.zeros(2))
+        couple(x, v, r, types, f, u, np.diff(u), np.ones(len(COUPLE_PARAMS)), np.empty((2, 3)), np.zeros(2),
+               np.zeros(len(COUPLE_SUMS)))
     bin_moments(x[:, 2], r, True, v[:, 0], v[:, 1], v[:, 2], 0.0, 0.5, u, np.zeros((9, 2)))
     top_dense_cell(x[:, 2], r, 0.5, 2, 1.0)
     stress_from_density(np.zeros(2), 0.5, 0.0, 1.0, 0.0, u)
+    wind_from_density(np.zeros(2), 0.5, 1.0, -1.0, u, np.arange(3), 1.0, 1.0, 7.0, 0.4, 1, np.array([[0.0, 1.0]]))

@@ -175,7 +175,7 @@ def _simpson_increments(nodes, f, z0, refine) -> np.ndarray:
 
 CLOSURES = ("mixing_length", "fully_rough")
 _GRADED_EDGES = [0.0] + [2.0 ** (k / 2.0) for k in range(-32, 1)]  # cell fractions 2^-16 ... 1, ratio sqrt(2)
-_GRADED_PIECES = np.column_stack((_GRADED_EDGES[:-1], _GRADED_EDGES[1:]))  # (lo, hi) pieces, for kernels.march_eq_s2
+GRADED_PIECES = np.column_stack((_GRADED_EDGES[:-1], _GRADED_EDGES[1:]))  # (lo, hi) pieces, for kernels.march_eq_s2
 
 
 @dataclass(frozen=True)
@@ -331,7 +331,7 @@ class WindSolver:
         from aeolian import kernels
 
         return kernels.march_eq_s2(self.z, np.ascontiguousarray(T, dtype=float), self.nu, self.Rc, self.kappa,
-                                   self.substeps, _GRADED_PIECES)
+                                   self.substeps, GRADED_PIECES)
 
     def _fully_rough(self, T: np.ndarray, z_s: float) -> tuple[np.ndarray, bool]:
         # l_m = kappa (z - z_s): u' = sgn(T) sqrt(|T|) / (kappa w), w = z - z_s > 0 (fully rough closure).

@@ -10,14 +10,11 @@ the same moving state). From that restart, in fresh engine children:
   * coupled: aeolian.dem.runner's own child loop resumed from the restart (drag every coupling.every steps, wind
              solve every wind_every, a series row per chunk, in-situ profiles every 100 steps), its measured
              atom-steps per second, and two CPU shares of it: the Coupler call (drag, binning, wind solves) and all
-             Python work per call (the Coupler plus the engine's entry around it: LAMMPS' ctypes callback and the
-             copy into fix external; LIGGGHTS' store of the forces and its half-kick correction);
-  * chunks (LIGGGHTS): the bare deck in run commands of `every` steps (how the coupling runs LIGGGHTS between two
-             calls) against the same steps in one command, alternated in one process: the engine's cost of the
-             chunking, on the bare dynamics.
+             Python work per call (the Coupler plus the engine's entry around it: aeolian.engines.external's side of
+             fix external pf/callback, the same on both engines).
 Without wind the bare run's grains stop saltating, so part of coupled/bare is the engine's own extra work on a
-livelier system. On the same dynamics the coupled/bare ratio is (1 - Python share) x chunked/bare: column "same
-dynamics". The in-situ profiles' share of the coupled run is printed below the table.
+livelier system. On the same dynamics the coupled/bare ratio is 1 - Python share: column "same dynamics". The
+in-situ profiles' share of the coupled run is printed below the table.
 Each configuration is measured --repeat times interleaved (bare, coupled, bare, ...) and the best is kept. Rates are
 atom-steps per CPU second of the engine child (its Python coupling included), which the load of a shared machine
 inflates much less than wall time (--clock wall for wall time); compare the ratios printed in one run.
@@ -72,37 +69,13 @@ def _bare(engine, scene_dict: dict, restart: str, nsteps: int, lammps_pair: str,
             "natoms": engine.natoms()}
 
 
-def _chunk_cost(engine, scene_dict: dict, restart: str, every: int, blocks: int = 6, steps: int = 500) -> float:
-    """Bare LIGGGHTS in `every`-step run commands (how the coupling runs it between two calls) against the same
-    steps in one command, alternated in one process (ABAB..., the fastest block of each kept): the ratio of the two
-    rates, i.e. the cost of the chunking alone on the bare dynamics."""
-    sc = Scene.from_dict(scene_dict)
-    with tempfile.TemporaryDirectory() as out:
-        deck = decks.render_transport(sc, engine.name, restart=restart, outdir=out, with_dumps=False)
-        engine.commands(deck.splitlines())
-        engine.run(every)  # setup
-        best = {"one": float("inf"), "chunks": float("inf")}
-        for _ in range(blocks):
-            for kind in ("one", "chunks"):
-                t = time.process_time()
-                if kind == "one":
-                    engine.run(steps)
-                else:
-                    for _ in range(steps // every):
-                        engine.run(every)
-                best[kind] = min(best[kind], time.process_time() - t)
-    return best["one"] / best["chunks"]
-
-
 def _coupled(engine, scene_dict: dict, restart_dir: str, bed_data: str) -> dict:
     """The runner's loop resumed from the restart; also the CPU shares of the coupling in it: the Coupler call
     (drag, binning, wind solves) and all Python work per call (the engine's own callback entry around it:
-    LAMMPS' ctypes callback, LIGGGHTS' store of the forces and its half-kick correction)."""
+    the ctypes side of fix external, aeolian.engines.external)."""
     from aeolian import coupling
     from aeolian.dem.runner import _transport
-    from aeolian.engines.lammps import LammpsEngine
-    from aeolian.engines.liggghts import LiggghtsEngine
-
+    from aeolian.engines.external import ExternalForce
     from aeolian.profiles import ProfileAccumulator
 
     spent = {"callback": 0.0, "python": 0.0, "profiles": 0.0}
@@ -125,11 +98,7 @@ def _coupled(engine, scene_dict: dict, restart_dir: str, bed_data: str) -> dict:
         return add_frame(self, *args, **kw)
 
     ProfileAccumulator.add_frame = counted  # the in-situ profiles, sampled inside the callback
-    if isinstance(engine, LammpsEngine):
-        wrap = LammpsEngine._wrap
-        LammpsEngine._wrap = lambda self, fid, entry: timer(wrap(self, fid, entry), "python")
-    elif isinstance(engine, LiggghtsEngine):
-        LiggghtsEngine._apply = timer(LiggghtsEngine._apply, "python")
+    ExternalForce._entry = timer(ExternalForce._entry, "python")  # before the run binds it to its C entry point
     with tempfile.TemporaryDirectory() as out:
         shutil.copytree(restart_dir, Path(out) / "restart")
         r = _transport(engine, scene_dict, out, bed_data)
@@ -153,7 +122,7 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
         cont = sc.with_overrides({"time.duration": step0 * sc.dt + duration, "outputs.restart_every": 1e6,
                                   "outputs.profiles.start": 0.0})
         configs = [("bare", "legacy"), ("bare-skin", OLD_SKIN)] + [("coupled", e) for e in everies] + \
-            ([("bare", "granular")] if engine == "lammps" else [("chunks", e) for e in everies])
+            ([("bare", "granular")] if engine == "lammps" else [])
         best: dict = {}
         share: dict = {}
         for _ in range(repeat):
@@ -162,10 +131,6 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
                     r = run_in_process(engine, _bare, sc.to_dict(), restart, nsteps, opt, timeout=1800)
                 elif kind == "bare-skin":
                     r = run_in_process(engine, _bare, sc.to_dict(), restart, nsteps, "legacy", opt, timeout=1800)
-                elif kind == "chunks":
-                    c = run_in_process(engine, _chunk_cost, sc.to_dict(), restart, opt, timeout=1800)
-                    best[(kind, opt)] = max(best.get((kind, opt), 0.0), c)
-                    continue
                 else:
                     every = cont.with_overrides({"coupling.every": opt, "coupling.wind_every": max(100, opt)})
                     r = run_in_process(engine, _coupled, every.to_dict(), str(rdir), bed_data, timeout=1800)
@@ -176,12 +141,9 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
                 natoms = r["natoms"]
         style = {"lammps": "gran/hooke/history", "liggghts": "gran model hooke/stiffness"}[engine]
         for e in everies:
-            # LIGGGHTS runs `every` steps per run command between two calls: that overhead is the engine's, on the
-            # bare dynamics, measured by the bare run in the same chunks
-            chunked = best[("chunks", e)] if engine == "liggghts" else 1.0
             rows.append({"grains": natoms, "engine": engine, "style": style, "every": e,
                          "bare": best[("bare", "legacy")], "coupled": best[("coupled", e)],
-                         "share": share[("coupled", e)][0], "python": share[("coupled", e)][1], "chunked": chunked,
+                         "share": share[("coupled", e)][0], "python": share[("coupled", e)][1],
                          "profiles": share[("coupled", e)][2], "profile_frames": share[("coupled", e)][3]})
         rows.append({"grains": natoms, "engine": engine, "style": f"{style.split()[-1]}, skin {OLD_SKIN:g}", "every": 0,
                      "bare": best[("bare-skin", OLD_SKIN)], "coupled": float("nan"), "share": float("nan")})
@@ -216,17 +178,16 @@ def main() -> None:
         rows += measure(n, a.time, a.warmup, a.repeat, Path(a.work), everies)
     print(f"\nsmoke scene scaled, from a restart at t = {a.warmup:g}, {a.time:g} time units per measurement, best of "
           f"{a.repeat}; atom-steps per {a.clock} second")
-    print("same dynamics = (1 - Python share) x chunked/bare (LIGGGHTS only: bare in the coupling's run commands of "
-          "`every` steps against one command, alternated in one process)")
+    print("same dynamics = 1 - Python share")
     print(f"{'grains':>7} {'engine':9} {'contact style':27} {'every':>5} {'bare':>10} {'coupled':>10} "
-          f"{'coupled/bare':>13} {'Coupler share':>14} {'Python share':>13} {'chunked/bare':>13} {'same dynamics':>14}")
+          f"{'coupled/bare':>13} {'Coupler share':>14} {'Python share':>13} {'same dynamics':>14}")
     for r in rows:
         ratio = r["coupled"] / r["bare"] if r["coupled"] == r["coupled"] else float("nan")
         cpl = f"{r['coupled']:10.3g}" if r["coupled"] == r["coupled"] else f"{'-':>10}"
         every = str(r["every"]) if r["every"] else "-"
-        py, ch = r.get("python", float("nan")), r.get("chunked", float("nan"))
+        py = r.get("python", float("nan"))
         print(f"{r['grains']:7d} {r['engine']:9} {r['style']:27} {every:>5} {r['bare']:10.3g} {cpl} {ratio:13.3f} "
-              f"{r['share']:14.3f} {py:13.3f} {ch:13.3f} {(1 - py) * ch:14.3f}")
+              f"{r['share']:14.3f} {py:13.3f} {1 - py:14.3f}")
     print(f"\nin-situ profiles (one frame every {cont_every():g} time units = 100 steps, binned inside the callback): "
           "CPU share of the coupled run")
     for r in rows:

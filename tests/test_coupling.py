@@ -42,10 +42,13 @@ class _ArrayEngine:
     """The engine face the coupler reads, on plain arrays (no engine)."""
 
     def __init__(self, **arrays):
-        self.arrays = arrays
+        self.named = arrays
 
     def array(self, name):
-        return self.arrays[name]
+        return self.named[name]
+
+    def arrays(self, *names):
+        return tuple(self.named[n] for n in names)
 
     def step(self):
         return 0
@@ -70,7 +73,14 @@ def test_callback_equals_the_numpy_drag_binning_and_sums(law):
     types = np.where(rng.random(n) < 0.2, 2, 1).astype(np.int32)
     f = rng.normal(size=(n, 3))
     c.weight = 1.0
-    forces = c(_ArrayEngine(x=x, v=v, radius=r, type=types, f=f))
+    eng = _ArrayEngine(x=x, v=v, radius=r, type=types, f=f)
+    forces = c(eng)
+    # the in-place form (the engines hand over their own force array) writes the same forces and average
+    twin, out = Coupler(sc), np.full((n, 3), np.nan)
+    twin.weight = 1.0
+    assert twin(eng, out) is out
+    np.testing.assert_array_equal(out, forces)
+    np.testing.assert_array_equal(twin.fema, c.fema)
     z = x[:, 2]
     k, frac = c._cells(z)
     u_r = -v.copy()
@@ -105,8 +115,9 @@ def test_callback_stops_on_a_blow_up_and_leaves_the_average_alone(bad, cause):
     forces = c(eng)
     assert cause in c.failure and "time.dt" in c.failure
     assert np.all(forces == 0.0)
-    if bad == "nan":
-        np.testing.assert_array_equal(c.fema, before)
+    out = np.ones((n, 3))  # the engine's array still holds the last call's forces: zeroed
+    assert np.all(c(eng, out) == 0.0)
+    np.testing.assert_array_equal(c.fema, before)
     assert c.pop_sample()["samples"] == 0  # no row of diagnostics from a blown-up state
 
 
@@ -210,6 +221,8 @@ def test_mixing_length_wall_below_the_bed_surface():
     above = c.edges > z_w
     assert np.all(c.u[above] > 0) and np.all(np.diff(c.u[above]) > 0)
     # the same wind as the solver fed tau_g = tau below the wall directly
-    from aeolian.coupling import _wind_solver
+    # (the composed numpy + WindSolver path against the compiled update)
+    from aeolian.coupling import _wind_solver, edge_wind
     tg = np.where(c.edges <= z_w, sc.fluid.tau, np.where(c.edges <= 12.0, 0.8 * sc.fluid.tau, 0.0))
-    np.testing.assert_allclose(c.u, _wind_solver(sc, c.edges)(tg, 0.0), rtol=1e-12)
+    np.testing.assert_allclose(c.u, edge_wind(*_wind_solver(sc, c.edges), c.edges, tg, 0.0), rtol=1e-12)
+    np.testing.assert_allclose(c._du, np.diff(c.u), rtol=0, atol=0)
