@@ -109,9 +109,8 @@ def _engine_flux(runs) -> tuple[float, float]:
     "measured: LAMMPS 1.411 +- 0.071 against LIGGGHTS 1.179 +- 0.063 (2.4 combined errors) with both engines on fix "
     "external; 1.483 +- 0.084 against 1.302 +- 0.115 (1.3 errors) before, a realisation apart. Over the six runs per "
     "engine of the two realisations: 1.447 +- 0.043 against 1.241 +- 0.066 (2.6 errors): LIGGGHTS lower each time. "
-    "Single contacts (benchmarks/compare_contacts.py, docs/dem.md): a mobile-mobile impact agrees to 0.1% in v_x "
-    "and 1.3% in spin, mobile on glued grain 3-4%, the floor wall not at all (LAMMPS wall/gran's tangential impulse "
-    "~1/3 of a direct integration of the law). Open in issue 4."))
+    "Single contacts (tests/test_contacts.py, docs/dem.md): a mobile-mobile impact agrees to 0.1% in v_x and 1.3% "
+    "in spin, mobile on glued grain 3-4% (the engines cap friction differently). Open in issue 4."))
 def test_engines_give_the_same_flux(ensemble):
     """LAMMPS and LIGGGHTS: the same mean Q over three seeds each, within two combined standard errors."""
     (qa, ea), (qb, eb) = (_engine_flux(ensemble[e]) for e in ENGINES)
