@@ -1,10 +1,13 @@
 """Coupled smoke runs on both engines (slow stage): sustained transport, the momentum path wind -> grains -> glued
-layer, the same Q on LAMMPS and LIGGGHTS, resume after a kill, and a blow-up that stops with a clear message.
+layer, the same Q on LAMMPS and LIGGGHTS where their contact laws coincide, resume after a kill, and a blow-up that
+stops with a clear message.
 
 Coupled smoke runs (~1040 grains, 240 time units: the smoke example's 120 still end in the growth of the transport
 after the launch; averages over t >= 120) for three seeds per engine, i.e. three independent beds and launches, two
 runs at a time (each run is its own engine process). The first seed's run serves every single-run test of that
-engine; the flux comparison uses all three. The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
+engine. The flux comparison uses three frictionless runs per engine: with friction the engines' tangential laws
+differ (LIGGGHTS caps the tangential spring at mu F_n and adds the dashpot only while sticking, LAMMPS caps spring +
+dashpot; tests/test_contacts.py), and so does their Q (docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact"). The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
 sublayer + log law, prescribed tau_g against solve_ivp) is tested in tests/test_wind.py; one grain in a prescribed
 wind in tests/test_coupling.py.
 """
@@ -41,16 +44,27 @@ def root(tmp_path_factory):
 @pytest.fixture(scope="module")
 def ensemble(root):
     """{engine: [(summary, series) per seed]} of coupled smoke runs, two at a time."""
+    return _runs(root, "smoke")
+
+
+def _runs(root: Path, tag: str, *overrides: str) -> dict:
+    """{engine: [(summary, series) per seed]} of coupled smoke runs (SMOKE + `overrides`), two at a time."""
     def one(engine, seed):
-        out = root / f"smoke-{engine}-{seed}"
-        summary = run(resolve("smoke").with_overrides([*SMOKE, f"seed={seed}"]), engine, out, beds=root / "beds",
-                      progress=False)
+        out = root / f"{tag}-{engine}-{seed}"
+        summary = run(resolve("smoke").with_overrides([*SMOKE, *overrides, f"seed={seed}"]), engine, out,
+                      beds=root / "beds", progress=False)
         return summary, pd.read_csv(out / "series.csv")
 
     jobs = [(e, s) for s in SEEDS for e in ENGINES]
     with ThreadPoolExecutor(max_workers=2) as pool:
         results = list(pool.map(lambda job: one(*job), jobs))
     return {e: [r for (je, _), r in zip(jobs, results) if je == e] for e in ENGINES}
+
+
+@pytest.fixture(scope="module")
+def frictionless(root):
+    """The same ensemble with contact.friction = 0: the tangential law drops out, both engines have the same law."""
+    return _runs(root, "frictionless", "contact.friction=0.0")
 
 
 @pytest.fixture(scope="module")
@@ -105,16 +119,14 @@ def _engine_flux(runs) -> tuple[float, float]:
     return float(q.mean()), max(internal, external)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: LAMMPS 1.411 +- 0.071 against LIGGGHTS 1.179 +- 0.063 (2.4 combined errors) with both engines on fix "
-    "external; 1.483 +- 0.084 against 1.302 +- 0.115 (1.3 errors) before, a realisation apart. Over the six runs per "
-    "engine of the two realisations: 1.447 +- 0.043 against 1.241 +- 0.066 (2.6 errors): LIGGGHTS lower each time. "
-    "Single contacts (tests/test_contacts.py, docs/dem.md): a mobile-mobile impact agrees to 0.1% in v_x and 1.3% "
-    "in spin, mobile on glued grain 3-4% (the engines cap friction differently). Open in issue 4."))
-def test_engines_give_the_same_flux(ensemble):
-    """LAMMPS and LIGGGHTS: the same mean Q over three seeds each, within two combined standard errors."""
-    (qa, ea), (qb, eb) = (_engine_flux(ensemble[e]) for e in ENGINES)
-    per_run = {e: [(round(r["Q_mean"], 4), round(r["Q_err"], 4)) for r, _ in ensemble[e]] for e in ENGINES}
+def test_engines_give_the_same_flux_with_the_same_contact_law(frictionless, ensemble):
+    """LAMMPS and LIGGGHTS, frictionless (the same contact law on both): the same mean Q over three seeds each,
+    within two combined standard errors. The friction-0.5 ensemble's engine means are printed beside it (they
+    differ: LIGGGHTS lower by ~15%, docs/dem.md)."""
+    (qa, ea), (qb, eb) = (_engine_flux(frictionless[e]) for e in ENGINES)
+    per_run = {e: [(round(r["Q_mean"], 4), round(r["Q_err"], 4)) for r, _ in frictionless[e]] for e in ENGINES}
+    with_friction = {e: tuple(round(v, 4) for v in _engine_flux(ensemble[e])) for e in ENGINES}
+    print(f"friction 0.5, engines (Q, error): {with_friction}")
     print(f"Q per run (mean, error): {per_run}; engines {qa:.4f} +- {ea:.4f}, {qb:.4f} +- {eb:.4f}")  # pytest -rP
     assert abs(qa - qb) < 2.0 * float(np.hypot(ea, eb)), (qa, ea, qb, eb, per_run)
     # the comparison resolves a ~30% difference between the engines (three seeds: each error is itself ~40% uncertain)
