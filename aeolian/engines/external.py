@@ -78,6 +78,7 @@ class ExternalForce:
         self.stamp: tuple[int, int] | None = None
         self.error: BaseException | None = None
         self._views: dict = {}
+        self.fexternal: int | None = None  # address of the fix's double **fexternal, where the engine finds it
         self.cfunc = CALLBACK(self._entry)
 
     @property

@@ -383,9 +383,10 @@ class LiggghtsEngine:
         """Register `entry` with the FixExternal object of fix `fid`; return the address of its ``fexternal``.
 
         The C library has no call for it, so the C++ methods the library exports are used: Modify::find_fix_id_style
-        on the LAMMPS object's `modify` (the 11th pointer of class LAMMPS), then FixExternal::set_callback. Every
-        step is checked against LIGGGHTS 3.8.0's layout (vtables, the back pointer to the LAMMPS object, the fix's
-        Ncall and Napply) before anything is written, and fails with EngineError otherwise."""
+        on the LAMMPS object's `modify` (the 11th pointer of class LAMMPS), then FixExternal::set_callback. The objects
+        are checked against LIGGGHTS 3.8.0's layout before the call (vtables, the back pointer to the LAMMPS object)
+        and the fix's members after it (the callback, then Ncall and Napply where 3.8.0 has them); a mismatch raises
+        EngineError."""
         lib, lmp = self._lib, self._ptr.value
         word = lambda address: ctypes.c_void_p.from_address(address).value  # noqa: E731
         vtable = lambda name: ctypes.addressof(ctypes.c_char.in_dll(lib, name)) + 16  # noqa: E731 (Itanium ABI)
