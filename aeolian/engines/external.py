@@ -49,13 +49,20 @@ def reused_view(cache: dict, key: str, data: int, n: int, make: Callable[[], np.
 
 
 def rows(rows_address: int | None, n: int, cache: dict, key: str = "fext") -> np.ndarray:
-    """(n, 3) view of a ``double **`` whose rows are contiguous (LAMMPS' memory->create layout), given the address
-    of its row-pointer array; cached in `cache` per first-row address and n."""
+    """(n, 3) view of a ``double **`` (per-atom vectors, fix external's force), given the address of its
+    row-pointer array; cached in `cache` per first-row address and n. A new view is checked for contiguous rows
+    (LAMMPS' memory->create layout), the numpy view's premise."""
     if not n or not rows_address:
         return np.zeros((0, 3))
     data = ctypes.c_void_p.from_address(rows_address).value
-    return reused_view(cache, key, data, n, lambda: np.frombuffer(
-        (ctypes.c_double * (3 * n)).from_address(data), dtype=float).reshape(n, 3))
+
+    def make() -> np.ndarray:
+        last = ctypes.c_void_p.from_address(rows_address + (n - 1) * ctypes.sizeof(ctypes.c_void_p)).value
+        if last - data != (n - 1) * 3 * ctypes.sizeof(ctypes.c_double):
+            raise EngineError(f"the rows of {key!r} are not contiguous; cannot build a numpy view")
+        return np.frombuffer((ctypes.c_double * (3 * n)).from_address(data), dtype=float).reshape(n, 3)
+
+    return reused_view(cache, key, data, n, make)
 
 
 class ExternalForce:
@@ -84,6 +91,11 @@ class ExternalForce:
     @property
     def address(self) -> int:
         return ctypes.cast(self.cfunc, ctypes.c_void_p).value
+
+    def needs_prime(self, step: int, dirty: bool) -> bool:
+        """True before the first run after registration at a step that is no multiple of `every` (the engine would
+        first call the callback at the next multiple; a full setup, `dirty`, calls it at a multiple itself)."""
+        return not (self.called or (dirty and step % self.every == 0))
 
     def _entry(self, _caller, ntimestep, nlocal, _tag, _x, fext_rows) -> None:
         self.called = True
@@ -125,8 +137,7 @@ class ExternalForce:
         except EngineError:
             raise
         except Exception as exc:
-            raise EngineError(f"the external-force callback raised {type(exc).__name__}: {exc} "
-                              f"(before step {step}); fix the callback") from exc
+            raise _callback_error(exc, f"before step {step}") from exc
         self.called = True
 
     def raise_error(self, step: int) -> None:
@@ -136,5 +147,8 @@ class ExternalForce:
             return
         if isinstance(exc, EngineError):
             raise exc
-        raise EngineError(f"the external-force callback raised {type(exc).__name__}: {exc} "
-                          f"(run stopped at step {step}); fix the callback") from exc
+        raise _callback_error(exc, f"run stopped at step {step}") from exc
+
+
+def _callback_error(exc: BaseException, where: str) -> EngineError:
+    return EngineError(f"the external-force callback raised {type(exc).__name__}: {exc} ({where}); fix the callback")

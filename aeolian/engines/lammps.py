@@ -288,10 +288,8 @@ class LammpsEngine:
         forces act from the first step (LAMMPS itself would wait for the next multiple)."""
         step = self.step()
         for fid, entry in self._ext.items():
-            if entry.called or (self._dirty and step % entry.every == 0):
-                continue  # the setup of this run calls it
-            p = self._lmp.numpy.fix_external_get_force(fid)  # numpy view of fexternal, nlocal rows
-            entry.prime(np.asarray(p), step)
+            if entry.needs_prime(step, self._dirty):
+                entry.prime(np.asarray(self._lmp.numpy.fix_external_get_force(fid)), step)  # view of fexternal
 
     def close(self) -> None:
         """Destroy the LAMMPS instance (idempotent)."""

@@ -341,8 +341,7 @@ class LiggghtsEngine:
         if n == 0:
             return np.zeros((0, 3)) if name in _VECTORS else np.zeros(0, dtype=np.int32 if name in _INTS else float)
         if name in _VECTORS:  # a double**: cached per first-row address (the callback asks for the same every call)
-            data = ctypes.c_void_p.from_address(p).value
-            return reused_view(self._views, name, data, n, lambda: _rows_view(p, n, 3, name))
+            return rows(p, n, self._views, name)
         ctype = ctypes.c_int if name in _INTS else ctypes.c_double
         return reused_view(self._views, name, p, n, lambda: np.ctypeslib.as_array(
             ctypes.cast(p, ctypes.POINTER(ctype)), shape=(n,)))
@@ -420,10 +419,8 @@ class LiggghtsEngine:
         forces act from the first step (LIGGGHTS itself would wait for the next multiple)."""
         step = self.step()
         for entry in self._ext.values():
-            if entry.called or (self._dirty and step % entry.every == 0):
-                continue  # the setup of this run calls it
-            fext = rows(ctypes.c_void_p.from_address(entry.fexternal).value, self.nlocal(), {})
-            entry.prime(fext, step)
+            if entry.needs_prime(step, self._dirty):
+                entry.prime(rows(ctypes.c_void_p.from_address(entry.fexternal).value, self.nlocal(), {}), step)
 
     def run(self, nsteps: int) -> None:
         """Advance `nsteps` time steps (full setup only when a command changed the system since the last run).
@@ -454,18 +451,6 @@ class LiggghtsEngine:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def _rows_view(p: int, n: int, ncol: int, what: str) -> np.ndarray:
-    """(n, ncol) view of a LAMMPS-style double** from its first row pointer, after checking the rows are contiguous."""
-    if n == 0:
-        return np.zeros((0, ncol))
-    rows = ctypes.cast(p, ctypes.POINTER(_c_double_p))
-    first = ctypes.cast(rows[0], ctypes.c_void_p).value
-    last = ctypes.cast(rows[n - 1], ctypes.c_void_p).value
-    if last - first != (n - 1) * ncol * ctypes.sizeof(ctypes.c_double):
-        raise EngineError(f"LIGGGHTS {what} rows are not contiguous; cannot build a numpy view")
-    return np.ctypeslib.as_array(rows[0], shape=(n, ncol))
 
 
 _VERSION: str | None = None
