@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .bed import block_average, bed_surface, skin_depth, steady_state_start, value_at, with_bed_frame
+from aeolian.stats import mean_error
+
+from .bed import bed_surface, skin_depth, steady_state_start, value_at, with_bed_frame
 
 
 def write_atomic(path: str | os.PathLike, text: str) -> None:
@@ -120,8 +122,10 @@ def summarize_run(rundir: str | os.PathLike, start_fraction: float | None = None
             t_start = float(t[i0])
             out["steady_rule"] = "MSER-5"
         steady = series.iloc[i0:]
-        ba = block_average(steady["Q"].to_numpy(float))  # Eq. S5 time series, block-averaged error
-        out.update(t_start=float(t_start), Q=ba["mean"], Q_err=ba["err"], Q_samples=ba["n"], Q_source="series")
+        q = steady["Q"].to_numpy(float)  # Eq. S5 time series; the run summary's estimator (aeolian.stats)
+        q_mean, q_err, q_tau = mean_error(q, float(np.median(np.diff(t))) if t.size > 1 else float("nan"))
+        out.update(t_start=float(t_start), Q=q_mean, Q_err=q_err, Q_tau=q_tau, Q_samples=int(q.size),
+                   Q_source="series")
         if "tau_f_surface" in steady and out["tau"] is not None:
             out["taug_zb_series"] = float(out["tau"] - steady["tau_f_surface"].mean())
         if "z_b" in steady:

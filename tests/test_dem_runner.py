@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from aeolian.dem.runner import mean_error
+from aeolian.stats import mean_error
 
 
 @pytest.mark.parametrize("a", [0.0, 0.8, 0.95])

@@ -42,6 +42,7 @@ from aeolian import decks
 from aeolian.coupling import BlowUp, Coupler
 from aeolian.dem.bed import prepare_bed
 from aeolian.scene import Scene
+from aeolian.stats import mean_error
 
 SERIES_COLUMNS = ("t", "step", "Q", "moving", "glued_fx", "drag_fx", "tau_f_surface", "z_b", "z_s", "u_top", "zmax",
                   "samples", "tau_f_wall", "z_w")
@@ -149,8 +150,7 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
         else 0.5 * scene.time.duration
     steady = series[series.t >= t_start]
     q_mean, q_err, q_tau = mean_error(steady.Q.to_numpy(), scene.outputs.series_every)
-    g_mean, _ = block_mean(steady.glued_fx.to_numpy())
-    d_mean, _ = block_mean(steady.drag_fx.to_numpy())
+    g_mean, d_mean = (float(steady[k].mean()) if len(steady) else float("nan") for k in ("glued_fx", "drag_fx"))
     summary = {
         "scene": scene.to_dict(), "engine": engine, "n_grains": result["natoms"], "steps": result["step"],
         "t_end": result["t"], "steady_from": t_start, "Q_mean": q_mean, "Q_err": q_err, "Q_tau": q_tau,
@@ -167,39 +167,6 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
     os.replace(tmp, out / "summary.json")
     (out / "DONE").write_text("complete\n")
     return summary
-
-
-def mean_error(x: np.ndarray, dt: float) -> tuple[float, float, float]:
-    """Mean, its standard error and the integrated autocorrelation time of a series sampled every `dt`.
-
-    err = std sqrt(2 tau_int / T), tau_int = dt (1/2 + sum of the autocorrelation up to its first zero). Block means
-    of a fixed count underestimate the error when the blocks are shorter than ~2 tau_int: smoke runs have
-    tau_int(Q) = 12-16 time units, so 8 blocks of 15 gave errors 0.7x the autocorrelation estimate."""
-    x = np.asarray(x, float)
-    n = x.size
-    if n < 4 or not np.isfinite(x).all():
-        return (float(x.mean()) if n else float("nan")), float("nan"), float("nan")
-    d = x - x.mean()
-    var = float(d @ d) / n
-    if var == 0:
-        return float(x.mean()), 0.0, 0.5 * dt
-    spec = np.fft.rfft(d, 2 * n)  # autocorrelation by FFT (zero-padded: no wrap-around), O(n log n)
-    acf = np.fft.irfft(spec * np.conj(spec), 2 * n)[:n] / (var * np.arange(n, 0, -1))
-    neg = np.nonzero(acf[1:] <= 0)[0]
-    stop = neg[0] + 1 if neg.size else n
-    tau = dt * (0.5 + float(acf[1:stop].sum()))
-    return float(x.mean()), float(np.sqrt(var * 2.0 * tau / (n * dt))), tau
-
-
-def block_mean(x: np.ndarray, nblocks: int = 8) -> tuple[float, float]:
-    """Mean and its standard error from `nblocks` contiguous block means (correlated time series)."""
-    x = np.asarray(x, float)
-    if x.size == 0:
-        return float("nan"), float("nan")
-    nb = min(nblocks, x.size)
-    blocks = np.array([b.mean() for b in np.array_split(x, nb)])
-    err = float(blocks.std(ddof=1) / math.sqrt(nb)) if nb > 1 else float("nan")
-    return float(x.mean()), err
 
 
 # ---------------------------------------------------------------------------------------------------- child side
