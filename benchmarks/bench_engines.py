@@ -90,7 +90,8 @@ def throughput(engine, n: int, steps: int, dt: float) -> dict:
 
 
 def call_costs(engine, n: int, repeat: int = 300) -> dict:
-    """Seconds per call inside the engine's process: run(1) without setup, array('x') read, a command."""
+    """Seconds per call inside the engine's process: run(1) without setup, array('x') read, the coupling callback's
+    fetch of five arrays (views reused while nlocal, nmax stay), a command."""
     engine.commands(scene(engine.name, n, 2e-4))
     engine.run(10)
     out = {}
@@ -102,6 +103,11 @@ def call_costs(engine, n: int, repeat: int = 300) -> dict:
     for _ in range(repeat):
         engine.array("x").sum()
     out["array('x')"] = (time.perf_counter() - t0) / repeat
+    names = ("x", "v", "radius", "type", "f")  # the Coupler's fetch (aeolian/coupling.py)
+    t0 = time.perf_counter()
+    for _ in range(100 * repeat):
+        engine.arrays(*names)
+    out["arrays(5 names)"] = (time.perf_counter() - t0) / (100 * repeat)
     t0 = time.perf_counter()
     for _ in range(repeat):
         engine.command("variable aeolian_bench equal 1.0")

@@ -119,12 +119,16 @@ def shapes_target(engine) -> dict:
     names = ("x", "v", "radius", "type", "f")
     out["arrays"] = [np.array_equal(a, engine.array(k)) and np.shares_memory(a, engine.array(k))
                      for a, k in zip(engine.arrays(*names), names)]
-    # 400 more grains (the per-atom storage is reallocated): arrays() must not hand back the old views
+    out["reused"] = engine.arrays(*names)[0] is engine.arrays(*names)[0]  # cached while nlocal, nmax stay
+    out["counts"] = engine._atom_counts()  # (nlocal, nmax) read from the Atom object
+    # 400 more grains (commands drop the cached views; nmax, here the first allocation of 16384 rows in LAMMPS,
+    # changes only with a reallocation): arrays() must not hand back the old views
     engine.commands([line for k in range(400)
                      for line in grain(name, -4.5 + k % 10, -4.5 + (k // 10) % 10, 12 + 1.5 * (k // 100))] + ["set group all diameter 1 density 1"])
     x_new = engine.arrays("x")[0]
     out["arrays_after_growth"] = (x_new.shape, np.array_equal(x_new, engine.array("x")),
                                   np.shares_memory(x_new, engine.array("x")))
+    out["counts_after_growth"] = engine._atom_counts()
     try:
         engine.array("nonesuch")
     except EngineError as exc:
@@ -264,6 +268,9 @@ def test_array_shapes_and_views(engine):
     assert r["step"] == 10
     assert r["arrays"] == [True] * 5  # arrays(*names): the same views as array(name), one atom count
     assert r["arrays_after_growth"] == ((405, 3), True, True)
+    assert r["reused"]
+    (n, nmax), (n_grown, nmax_grown) = r["counts"], r["counts_after_growth"]
+    assert (n, n_grown) == (r["nlocal"], 405) and nmax_grown >= nmax >= n_grown  # nmax: rows allocated
     assert "nonesuch" in r["bad_name"] and "use one of" in r["bad_name"]
 
 

@@ -227,6 +227,8 @@ class LiggghtsEngine:
         self._dirty = True
         self._ext: dict[str, ExternalForce] = {}  # fix id -> its callback
         self._views: dict[str, tuple[int, int, np.ndarray]] = {}  # name -> (data address, nlocal, numpy view)
+        self._arrays_hit: tuple | None = None  # ((names, nlocal, nmax), views) of the last arrays() call
+        self._counts: tuple | None = None  # c_int views of atom->nlocal, atom->nmax; () if the layout is not 3.8's
         self.commands(["variable aeolian_step equal step", "variable aeolian_time equal time"])
 
     # -- information -------------------------------------------------------------------------------------------
@@ -268,6 +270,7 @@ class LiggghtsEngine:
         """Execute one LIGGGHTS input line. An error in it ENDS THE PROCESS (LIGGGHTS calls exit)."""
         self._check_line(line)
         self._dirty = True
+        self._arrays_hit = self._counts = None
         self._lib.lammps_command(self._ptr, line.encode())
 
     def commands(self, lines: Iterable[str]) -> None:
@@ -279,6 +282,7 @@ class LiggghtsEngine:
         if not os.path.isfile(path):
             raise FileNotFoundError(f"LIGGGHTS input file {path} does not exist; give the path of an existing deck")
         self._dirty = True
+        self._arrays_hit = self._counts = None
         self._lib.lammps_file(self._ptr, str(path).encode())
 
     # -- globals -------------------------------------------------------------------------------------------------
@@ -326,9 +330,31 @@ class LiggghtsEngine:
         return self._view(name, self.nlocal())
 
     def arrays(self, *names: str) -> tuple[np.ndarray, ...]:
-        """Several per-atom arrays at once, as :meth:`array` (one atom count)."""
-        n = self.nlocal()
-        return tuple([self._view(name, n) for name in names])
+        """Several per-atom arrays at once, as :meth:`array`; within a run, the same views while atom->nlocal and
+        atom->nmax stay the same (as in LAMMPS, from which LIGGGHTS 3.8's Atom and AtomVec::grow come: every
+        per-atom array is reallocated only with a new nmax). Commands and runs drop the cached views."""
+        counts = self._atom_counts()
+        key = (names, *counts)
+        if counts and self._arrays_hit is not None and self._arrays_hit[0] == key:
+            return self._arrays_hit[1]
+        n = counts[0] if counts else self.nlocal()
+        views = tuple([self._view(name, n) for name in names])
+        self._arrays_hit = (key, views) if counts else None
+        return views
+
+    def _atom_counts(self) -> tuple[int, int] | tuple[()]:
+        """(nlocal, nmax) through c_int views of the Atom object, () if its layout is not LIGGGHTS 3.8's. The library
+        gives only &atom->nlocal; 3.8's Atom declares `bigint natoms; int nlocal, nghost; int nmax;`, which is
+        checked once per command: natoms right before nlocal, and nmax >= nlocal + nghost."""
+        if self._counts is None:
+            self._counts = ()
+            p = self._lib.lammps_extract_global(self._ptr, b"nlocal")
+            if p:
+                natoms = ctypes.c_int64.from_address(p - 8).value
+                nlocal, nghost, nmax = (ctypes.c_int.from_address(p + k) for k in (0, 4, 8))
+                if natoms == self.natoms() and 0 <= nghost.value and nmax.value >= nlocal.value + nghost.value:
+                    self._counts = (nlocal, nmax)
+        return tuple(c.value for c in self._counts)
 
     def _view(self, name: str, n: int) -> np.ndarray:
         if name == "mass":
@@ -431,6 +457,7 @@ class LiggghtsEngine:
         if nsteps < 0:
             raise ValueError(f"nsteps={nsteps} must be >= 0")
         self._prime_callbacks()
+        self._arrays_hit = None
         pre = "yes" if self._dirty else "no"
         self._lib.lammps_command(self._ptr, f"run {nsteps} pre {pre} post no".encode())
         self._dirty = False
