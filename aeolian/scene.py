@@ -74,6 +74,9 @@ class Contact:
     friction: float = 0.5  # Coulomb friction coefficient
     t_c: float = 0.03  # binary contact time of two mean grains (sets k_n and gamma_n)
     kt_over_kn: float = 2.0 / 7.0  # tangential stiffness ratio (Silbert et al. 2001)
+    # gamma_t / gamma_n. 0: no tangential dashpot, the spring alone capped at mu |F_n|, the same law in both engines.
+    # Above 0 the engines' caps differ (LAMMPS caps spring + dashpot; LIGGGHTS the spring, dashpot only while sticking)
+    tangential_damping: float = 0.0
 
 
 @dataclass
@@ -181,7 +184,7 @@ class Scene:
             r_eff = 0.25
             e_star = math.sqrt(m_eff**2 / (r_eff * 1.0)) * (2.87 / c.t_c) ** 2.5
             kn = 4.0 / 3.0 * e_star
-        return {"kn": kn, "kt": c.kt_over_kn * kn, "gamma_n": gamma_n, "gamma_t": gamma_n / 2.0,
+        return {"kn": kn, "kt": c.kt_over_kn * kn, "gamma_n": gamma_n, "gamma_t": c.tangential_damping * gamma_n,
                 "friction": c.friction, "m_eff": m_eff}
 
     # ---------------------------------------------------------------- (de)serialisation
@@ -297,6 +300,9 @@ class Scene:
             raise _err("contact.friction", c.friction, "use a non-negative Coulomb coefficient; sand: 0.5")
         _positive("contact.t_c", c.t_c)
         _positive("contact.kt_over_kn", c.kt_over_kn)
+        if not c.tangential_damping >= 0:
+            raise _err("contact.tangential_damping", c.tangential_damping,
+                       "use gamma_t/gamma_n >= 0; 0 (no tangential dashpot) gives the same law on both engines")
         if t.dt != "auto":
             _positive("time.dt", t.dt)
             if t.dt > c.t_c / 10:

@@ -1,7 +1,8 @@
-"""Single contacts with the transport decks' own contact law (smoke scene: Hooke, t_c = 0.03, e = 0.9, mu = 0.5), on
-both engines: an oblique impact on the floor wall against a direct integration of the law, and impacts between
-grains, LAMMPS against LIGGGHTS. Run with ``-rP`` to see the table (docs/dem.md, "LAMMPS against LIGGGHTS, contact
-by contact")."""
+"""Single contacts with the transport decks' own contact law (smoke scene: Hooke, t_c = 0.03, e = 0.9, mu = 0.5, no
+tangential dashpot), on both engines, against a direct integration of the law in the x-z plane: an oblique impact on
+the floor wall, on a glued grain, and between two mobile grains of different sizes; and, with a tangential dashpot,
+each engine against its own form of the Coulomb cap. Run with ``-rP`` to see the numbers (docs/dem.md, "LAMMPS
+against LIGGGHTS, contact by contact")."""
 
 import math
 import tempfile
@@ -15,6 +16,7 @@ from aeolian.engines import run_in_process
 from aeolian.scene import resolve
 
 V0 = (1.5, -1.0)  # (v_x, v_z) of the impacting grain
+FINE = "time.dt=0.00015"  # t_c/200: the law itself, not the engines' t_c/20 discretisation (2-3% in the spin there)
 # case -> [(id, type, diameter, x, z, vx, vz)]; the grain reported is the last one
 CASES = {
     "wall": [(1, 2, 1.0, 15.0, 0.5, 0.0, 0.0), (2, 1, 1.0, 4.0, 0.52, *V0)],
@@ -23,10 +25,10 @@ CASES = {
 }
 
 
-def impact(engine, atoms: list, t_end: float = 0.1) -> tuple[list, list]:
-    """The atoms in the smoke transport deck (gravity cancelled), `t_end` time units (one contact of t_c = 0.03);
-    velocity and spin of the highest-id grain after it."""
-    sc = resolve("smoke").with_overrides({"domain.Lx": 20.0})
+def impact(engine, atoms: list, overrides: tuple = (), t_end: float = 0.1) -> tuple[list, list]:
+    """The atoms in the smoke transport deck (gravity cancelled; scene `overrides`), `t_end` time units (one contact
+    of t_c = 0.03); velocity and spin of the highest-id grain after it."""
+    sc = resolve("smoke").with_overrides({"domain.Lx": 20.0}).with_overrides(list(overrides))
     y = sc.box_Ly / 2
     with tempfile.TemporaryDirectory() as d:
         data = Path(d) / "atoms.data"
@@ -44,62 +46,131 @@ def impact(engine, atoms: list, t_end: float = 0.1) -> tuple[list, list]:
         return engine.array("v")[last].tolist(), engine.array("omega")[last].tolist()
 
 
-def direct_wall_impact(cap: str, t_end: float = 0.1, dt: float = 1e-6) -> tuple[float, float, float]:
-    """The same wall impact integrated directly from the law (m_eff = m): F_n = kn delta - m gamma_n v_n; tangential
-    F_t = -(kt xi + m gamma_t v_t), xi = int v_t dt over the contact, capped at mu |F_n| with xi rescaled; `cap`
-    'total' caps spring + dashpot (LAMMPS), 'spring' caps the spring and drops the dashpot when sliding (LIGGGHTS).
-    Returns (v_x, v_z, omega_y) after `t_end`."""
-    c = decks._base_context(resolve("smoke"), "lammps")["c"]
+def _cross_y(a, f) -> float:
+    """y component of a x f for vectors in the x-z plane, given as (x, z)."""
+    return a[1] * f[0] - a[0] * f[1]
+
+
+def _spin_velocity(w: float, a) -> np.ndarray:
+    """omega x a for omega = (0, w, 0) and a in the x-z plane: (w a_z, -w a_x)."""
+    return np.array([w * a[1], -w * a[0]])
+
+
+def direct_impact(atoms: list, cap: str = "total", overrides: tuple = (), t_end: float = 0.1, dt: float = 1e-6,
+                  arm: str = "radius"):
+    """The same atoms integrated directly from the law, in the x-z plane (no gravity, glued grains fixed, the floor a
+    wall at z = 0 for mobile grains): F_n = kn delta - m_eff gamma_n v_n along the normal n, tangential
+    F_t = -(kt xi + m_eff gamma_t v_t), xi = int v_t dt over the contact projected on the tangent plane, capped at
+    mu |F_n| with xi rescaled. `cap` 'total' caps spring + dashpot (LAMMPS), 'spring' caps the spring and drops the
+    dashpot when sliding (LIGGGHTS); with gamma_t = 0 they coincide. `arm`: the lever of the contact point, each
+    grain's radius r along n (LAMMPS) or r - delta/2, the middle of the overlap (LIGGGHTS).
+    m_eff = m_i m_j / (m_i + m_j) (both engines use the glued grain's mass), m_i on the wall. Returns (v_x, v_z,
+    omega_y) of the highest-id grain after `t_end`."""
+    c = decks._base_context(resolve("smoke").with_overrides(list(overrides)), "lammps")["c"]
     kn, kt, gn, gt, mu = c["kn"], c["kt"], c["gamma_n"], c["gamma_t"], c["friction"]
-    r, m = 0.5, math.pi / 6
-    inertia = 0.4 * m * r * r
-    z, (vx, vz), w, xi = 0.52, V0, 0.0, 0.0
-    for _ in range(int(round(t_end / dt))):
-        delta = r - z
-        if delta > 0:
-            vt = vx - r * w  # contact point below the centre: v + omega x (0, 0, -r)
-            fn = kn * delta - m * gn * vz
-            xi += vt * dt
-            if cap == "total":
-                ft = -(kt * xi + m * gt * vt)
-                if abs(ft) > mu * abs(fn):
-                    ft = math.copysign(mu * abs(fn), ft)
-                    xi = -(ft + m * gt * vt) / kt
-            else:
-                ft = -kt * xi
-                if abs(ft) > mu * abs(fn):
-                    ft = math.copysign(mu * abs(fn), ft)
-                    xi = -ft / kt
-                else:
-                    ft -= m * gt * vt
+    n_at = len(atoms)
+    moves = np.array([t == 1 for _, t, *_ in atoms])
+    rad = np.array([a[2] / 2 for a in atoms])
+    mass = np.pi / 6 * (2 * rad) ** 3
+    inertia = 0.4 * mass * rad**2
+    pos = np.array([[a[3], a[4]] for a in atoms])
+    vel = np.array([[a[5], a[6]] for a in atoms], dtype=float)
+    spin = np.zeros(n_at)
+    history: dict = {}
+
+    def tangential(key, vt, fn, m_eff):
+        xi = history.get(key, np.zeros(2)) + vt * dt
+        if cap == "total":
+            ft = -(kt * xi + m_eff * gt * vt)
+            size = np.hypot(*ft)
+            if size > mu * abs(fn):
+                ft *= mu * abs(fn) / size
+                xi = -(ft + m_eff * gt * vt) / kt
         else:
-            fn = ft = xi = 0.0
-        vx += ft / m * dt
-        vz += fn / m * dt
-        w -= ft * r / inertia * dt  # torque (0, 0, -r) x (F_t, 0, 0) = (0, -r F_t, 0)
-        z += vz * dt
-    return vx, vz, w
+            ft = -kt * xi
+            size = np.hypot(*ft)
+            if size > mu * abs(fn):
+                ft *= mu * abs(fn) / size
+                xi = -ft / kt
+            else:
+                ft = ft - m_eff * gt * vt
+        history[key] = xi
+        return ft
+
+    for _ in range(int(round(t_end / dt))):
+        force, torque = np.zeros((n_at, 2)), np.zeros(n_at)
+        for i in range(n_at):
+            if moves[i] and pos[i, 1] < rad[i]:  # the floor wall: normal (0, 1), contact point (0, -r)
+                n, delta = np.array([0.0, 1.0]), rad[i] - pos[i, 1]
+                a = np.array([0.0, -(rad[i] - (0.5 * delta if arm == "overlap" else 0.0))])
+                v = vel[i] + _spin_velocity(spin[i], a)
+                fn = kn * delta - mass[i] * gn * v[1]
+                xi_old = history.get((i, "wall"), np.zeros(2))
+                history[(i, "wall")] = xi_old - n * (n @ xi_old)
+                ft = tangential((i, "wall"), v - n * (n @ v), fn, mass[i])
+                force[i] += fn * n + ft
+                torque[i] += _cross_y(a, ft)
+            else:
+                history.pop((i, "wall"), None)
+            for j in range(i + 1, n_at):
+                if not (moves[i] or moves[j]):
+                    continue
+                d = pos[i] - pos[j]
+                r = float(np.hypot(*d))
+                if r >= rad[i] + rad[j]:
+                    history.pop((i, j), None)
+                    continue
+                n, delta = d / r, rad[i] + rad[j] - r
+                cut = 0.5 * delta if arm == "overlap" else 0.0
+                a_i, a_j = -(rad[i] - cut) * n, (rad[j] - cut) * n
+                v = vel[i] + _spin_velocity(spin[i], a_i) - vel[j] - _spin_velocity(spin[j], a_j)
+                m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
+                fn = kn * delta - m_eff * gn * (n @ v)
+                xi_old = history.get((i, j), np.zeros(2))
+                history[(i, j)] = xi_old - n * (n @ xi_old)
+                ft = tangential((i, j), v - n * (n @ v), fn, m_eff)
+                force[i] += fn * n + ft
+                force[j] -= fn * n + ft
+                torque[i] += _cross_y(a_i, ft)
+                torque[j] += _cross_y(a_j, -ft)
+        vel[moves] += (force / mass[:, None] * dt)[moves]
+        spin[moves] += (torque / inertia * dt)[moves]
+        pos[moves] += (vel * dt)[moves]
+    last = int(np.argmax([a[0] for a in atoms]))
+    return vel[last, 0], vel[last, 1], spin[last]
 
 
-@pytest.mark.parametrize("engine, cap", [("lammps", "total"), ("liggghts", "spring")])
-def test_oblique_wall_impact_follows_the_contact_law(engine, cap):
-    """The floor wall: rebound, streamwise velocity and spin as the direct integration of each engine's form of the
-    Coulomb cap (the engines' dt = t_c/20 against 1e-6 here)."""
-    v, w = run_in_process(engine, impact, CASES["wall"], timeout=300)
-    vx, vz, wy = direct_wall_impact(cap)
-    print(f"{engine}: v_x {v[0]:.4f} v_z {v[2]:.4f} omega_y {w[1]:.4f}; direct {vx:.4f} {vz:.4f} {wy:.4f}")
-    assert v[2] == pytest.approx(vz, rel=5e-3)
-    assert v[0] == pytest.approx(vx, rel=0.025)
-    assert w[1] == pytest.approx(wy, rel=0.01)
+# each engine's form of the law: its Coulomb cap (the same without a tangential dashpot) and its contact-point lever
+FORM = {"lammps": {"cap": "total", "arm": "radius"}, "liggghts": {"cap": "spring", "arm": "overlap"}}
 
 
-@pytest.mark.parametrize("case", ["glued", "mobile"])
-def test_engines_agree_on_grain_impacts(case):
-    """Grain contacts: the same normal law (rebound to 0.01 of the impact speed) and a tangential response that
-    differs by 1-4% (measured; LIGGGHTS caps the spring alone, LAMMPS spring + dashpot)."""
-    (va, wa), (vb, wb) = (run_in_process(e, impact, CASES[case], timeout=300) for e in decks.ENGINES)
-    print(f"{case}: LAMMPS v {np.round(va, 4)} omega_y {wa[1]:.4f}; LIGGGHTS v {np.round(vb, 4)} omega_y {wb[1]:.4f}")
+@pytest.mark.parametrize("engine", decks.ENGINES)
+@pytest.mark.parametrize("case", list(CASES))
+def test_impacts_follow_the_contact_law(engine, case):
+    """The scene's law (no tangential dashpot, the same cap on both engines): rebound, streamwise velocity and spin
+    of an oblique impact on the floor, on a glued grain, and between two mobile grains of different sizes, against
+    the direct integration at dt = 1e-5 with the engine's lever (measured: within 0.15% of the grain's speed and
+    0.3% in the spin; with the other engine's lever, 0.5-0.9% off in the spin)."""
+    v, w = run_in_process(engine, impact, CASES[case], (FINE,), timeout=300)
+    vx, vz, wy = direct_impact(CASES[case], dt=1e-5, **FORM[engine])
+    print(f"{case} {engine}: v_x {v[0]:.4f} v_z {v[2]:.4f} omega_y {w[1]:.4f}; direct {vx:.4f} {vz:.4f} {wy:.4f}")
     speed = math.hypot(*CASES[case][-1][5:])
-    assert abs(va[2] - vb[2]) < 0.01 * speed
-    assert abs(va[0] - vb[0]) < 0.05 * abs(va[0])
-    assert wa[1] == pytest.approx(wb[1], rel=0.05)
+    assert abs(v[2] - vz) < 1e-3 * speed
+    assert abs(v[0] - vx) < 2e-3 * speed
+    assert w[1] == pytest.approx(wy, rel=4e-3)
+
+
+@pytest.mark.parametrize("engine", decks.ENGINES)
+@pytest.mark.parametrize("case", ["wall", "glued"])
+def test_tangential_dashpot_follows_each_engines_cap(engine, case):
+    """contact.tangential_damping = 0.5: each engine against the direct integration of its own Coulomb cap (LAMMPS
+    caps spring + dashpot, LIGGGHTS the spring alone), the two caps differing by 1-3% here (measured: each engine
+    within 0.1% of the grain's speed and 0.2% in the spin of its own form)."""
+    damped = ("contact.tangential_damping=0.5",)
+    v, w = run_in_process(engine, impact, CASES[case], (FINE, *damped), timeout=300)
+    vx, vz, wy = direct_impact(CASES[case], overrides=damped, dt=1e-5, **FORM[engine])
+    print(f"{case} {engine} damped: v_x {v[0]:.4f} v_z {v[2]:.4f} omega_y {w[1]:.4f}; direct {vx:.4f} {vz:.4f} {wy:.4f}")
+    speed = math.hypot(*CASES[case][-1][5:])
+    assert abs(v[2] - vz) < 1e-3 * speed
+    assert abs(v[0] - vx) < 2e-3 * speed
+    assert w[1] == pytest.approx(wy, rel=4e-3)

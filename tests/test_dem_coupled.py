@@ -1,13 +1,13 @@
 """Coupled smoke runs on both engines (slow stage): sustained transport, the momentum path wind -> grains -> glued
-layer, the same Q on LAMMPS and LIGGGHTS where their contact laws coincide, resume after a kill, and a blow-up that
+layer, the same Q on LAMMPS and LIGGGHTS, resume after a kill, and a blow-up that
 stops with a clear message.
 
 Coupled smoke runs (~1040 grains, 240 time units: the smoke example's 120 still end in the growth of the transport
 after the launch; averages over t >= 120) for three seeds per engine, i.e. three independent beds and launches, two
 runs at a time (each run is its own engine process). The first seed's run serves every single-run test of that
-engine. The flux comparison uses three frictionless runs per engine: with friction the engines' tangential laws
-differ (LIGGGHTS caps the tangential spring at mu F_n and adds the dashpot only while sticking, LAMMPS caps spring +
-dashpot; tests/test_contacts.py), and so does their Q (docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact"). The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
+engine. The smoke scene's contact law (friction 0.5, no tangential dashpot) is the same on both engines; with a
+tangential dashpot (contact.tangential_damping > 0) their Coulomb caps differ, and so does their Q (docs/dem.md,
+"LAMMPS against LIGGGHTS, contact by contact"). The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
 sublayer + log law, prescribed tau_g against solve_ivp) is tested in tests/test_wind.py; one grain in a prescribed
 wind in tests/test_coupling.py.
 """
@@ -19,7 +19,6 @@ import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -44,14 +43,9 @@ def root(tmp_path_factory):
 @pytest.fixture(scope="module")
 def ensemble(root):
     """{engine: [(summary, series) per seed]} of coupled smoke runs, two at a time."""
-    return _runs(root, "smoke")
-
-
-def _runs(root: Path, tag: str, *overrides: str) -> dict:
-    """{engine: [(summary, series) per seed]} of coupled smoke runs (SMOKE + `overrides`), two at a time."""
     def one(engine, seed):
-        out = root / f"{tag}-{engine}-{seed}"
-        summary = run(resolve("smoke").with_overrides([*SMOKE, *overrides, f"seed={seed}"]), engine, out,
+        out = root / f"smoke-{engine}-{seed}"
+        summary = run(resolve("smoke").with_overrides([*SMOKE, f"seed={seed}"]), engine, out,
                       beds=root / "beds", progress=False)
         return summary, pd.read_csv(out / "series.csv")
 
@@ -59,12 +53,6 @@ def _runs(root: Path, tag: str, *overrides: str) -> dict:
     with ThreadPoolExecutor(max_workers=2) as pool:
         results = list(pool.map(lambda job: one(*job), jobs))
     return {e: [r for (je, _), r in zip(jobs, results) if je == e] for e in ENGINES}
-
-
-@pytest.fixture(scope="module")
-def frictionless(root):
-    """The same ensemble with contact.friction = 0: the tangential law drops out, both engines have the same law."""
-    return _runs(root, "frictionless", "contact.friction=0.0")
 
 
 @pytest.fixture(scope="module")
@@ -119,14 +107,11 @@ def _engine_flux(runs) -> tuple[float, float]:
     return float(q.mean()), max(internal, external)
 
 
-def test_engines_give_the_same_flux_with_the_same_contact_law(frictionless, ensemble):
-    """LAMMPS and LIGGGHTS, frictionless (the same contact law on both): the same mean Q over three seeds each,
-    within two combined standard errors. The friction-0.5 ensemble's engine means are printed beside it (they
-    differ: LIGGGHTS lower by ~15%, docs/dem.md)."""
-    (qa, ea), (qb, eb) = (_engine_flux(frictionless[e]) for e in ENGINES)
-    per_run = {e: [(round(r["Q_mean"], 4), round(r["Q_err"], 4)) for r, _ in frictionless[e]] for e in ENGINES}
-    with_friction = {e: tuple(round(v, 4) for v in _engine_flux(ensemble[e])) for e in ENGINES}
-    print(f"friction 0.5, engines (Q, error): {with_friction}")
+def test_engines_give_the_same_flux(ensemble):
+    """LAMMPS and LIGGGHTS on the smoke scene: the same mean Q over three seeds each, within two combined standard
+    errors."""
+    (qa, ea), (qb, eb) = (_engine_flux(ensemble[e]) for e in ENGINES)
+    per_run = {e: [(round(r["Q_mean"], 4), round(r["Q_err"], 4)) for r, _ in ensemble[e]] for e in ENGINES}
     print(f"Q per run (mean, error): {per_run}; engines {qa:.4f} +- {ea:.4f}, {qb:.4f} +- {eb:.4f}")  # pytest -rP
     assert abs(qa - qb) < 2.0 * float(np.hypot(ea, eb)), (qa, ea, qb, eb, per_run)
     # the comparison resolves a ~30% difference between the engines (three seeds: each error is itself ~40% uncertain)

@@ -34,13 +34,19 @@ def test_both_engines_get_the_same_contact_law():
     lig = decks.render_transport(sc, "liggghts", bed_data="b")
     fmt = lambda v: f"{v:.10g}"  # noqa: E731
     assert f"gran/hooke/history {fmt(c['kn'])} {fmt(c['kt'])} {fmt(c['gamma_n'])} {fmt(c['gamma_t'])} 0.5 1" in lmp
-    assert f"hooke {fmt(c['kn'])} {fmt(c['gamma_n'])} tangential linear_history {fmt(c['kt'])} 0.5 0.5 " \
-           f"damping mass_velocity" in gra
+    assert f"hooke {fmt(c['kn'])} {fmt(c['gamma_n'])} tangential linear_history {fmt(c['kt'])} 0 0.5 " \
+           f"damping mass_velocity" in gra  # x_gamma_t = gamma_t/gamma_n = contact.tangential_damping = 0
     assert "pair_style      gran model hooke/stiffness tangential history" in lig
     kn = re.search(r"property/global kn peratomtypepair 3 (.*)$", lig, re.M).group(1).split()
     assert float(kn[0]) == pytest.approx(c["kn"], rel=1e-9)
     gn = re.search(r"property/global gamman peratomtypepair 3 (.*)$", lig, re.M).group(1).split()
     assert float(gn[0]) == pytest.approx(c["gamma_n"], rel=1e-9) and float(gn[2]) == 0.0  # elastic top wall
+    gt = re.search(r"property/global gammat peratomtypepair 3 (.*)$", lig, re.M).group(1).split()
+    assert c["gamma_t"] == 0.0 and float(gt[0]) == 0.0  # no tangential dashpot: the same law on both engines
+    damped = resolve("smoke").with_overrides(["contact.tangential_damping=0.5"])
+    assert damped.contact_coefficients()["gamma_t"] == pytest.approx(0.5 * c["gamma_n"], rel=1e-12)
+    assert f"linear_history {fmt(c['kt'])} 0.5 0.5 " in decks.render_transport(damped, "lammps", bed_data="b",
+                                                                                 lammps_pair="granular")
     assert not re.search(r"^fix.*wall/reflect", lig, re.M)  # LIGGGHTS 3.8 lacks it: an elastic wall/gran top
     assert re.search(r"^fix\s+top mobile wall/gran .* primitive type 3 zplane", lig, re.M)
 

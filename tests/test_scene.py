@@ -47,6 +47,7 @@ def test_viscosity_balances_weight_at_settling_velocity():
     ("domain.Ly", 2.0, "quasi2d domain has Delta_y = 1"),
     ("wind.closure", "k-epsilon", "mixing_length"),
     ("contact.restitution", 1.5, "(0, 1]"),
+    ("contact.tangential_damping", -0.5, "gamma_t/gamma_n >= 0"),
     ("grains.d_max", 1.2, "d_min + d_max = 2"),
     ("fluid.v_s", 500.0, "no viscosity"),
     ("coupling.wind_every", 15, "multiple of coupling.every"),

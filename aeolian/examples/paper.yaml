@@ -31,6 +31,7 @@ contact:
   friction: 0.5
   t_c: 0.03                # binary contact time (sets k_n, gamma_n)
   kt_over_kn: 0.2857142857142857   # 2/7
+  tangential_damping: 0.0  # gamma_t/gamma_n; 0 = the same tangential law on LAMMPS and LIGGGHTS (docs/dem.md)
 time:
   dt: auto                 # auto = t_c/20; rejected above t_c/10, warns above t_c/20
   duration: 3000.0         # transport time
