@@ -1,8 +1,8 @@
 """Single contacts with the transport decks' own contact law (smoke scene: Hooke, t_c = 0.03, e = 0.9, mu = 0.5, no
 tangential dashpot), on both engines, against a direct integration of the law in the x-z plane: an oblique impact on
-the floor wall, on a glued grain, and between two mobile grains of different sizes; and, with a tangential dashpot,
-each engine against its own form of the Coulomb cap. Run with ``-rP`` to see the numbers (docs/dem.md, "LAMMPS
-against LIGGGHTS, contact by contact")."""
+the floor wall, on a glued grain, and between two mobile grains of different sizes; with a tangential dashpot, each
+engine against its own form of the Coulomb cap; and splashes on one settled bed shared by both engines. Run with
+``-rP`` to see the numbers (docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact")."""
 
 import math
 import tempfile
@@ -25,19 +25,24 @@ CASES = {
 }
 
 
+def _load(engine, sc, atoms: list, d: str) -> None:
+    """Write `atoms` [(id, type, diameter, x, z, ...)] (density 1, in the plane y = Ly/2) as a data file in `d` and
+    run scene `sc`'s transport deck on it (no wind)."""
+    data = Path(d) / "atoms.data"
+    lines = ["# contacts test", "", f"{len(atoms)} atoms", f"{decks.ntypes(engine.name)} atom types", "",
+             f"0.0 {sc.domain.Lx} xlo xhi", f"0.0 {sc.box_Ly} ylo yhi", f"0.0 {sc.wind.top} zlo zhi", "", "Atoms", ""]
+    lines += [f"{i} {t} {dia} 1.0 {x} {sc.box_Ly / 2} {z}" for i, t, dia, x, z, *_ in atoms]
+    data.write_text("\n".join(lines) + "\n")
+    engine.commands(decks.render_transport(sc, engine.name, bed_data=str(data), outdir=d,
+                                           with_dumps=False).splitlines())
+
+
 def impact(engine, atoms: list, overrides: tuple = (), t_end: float = 0.1) -> tuple[list, list]:
     """The atoms in the smoke transport deck (gravity cancelled; scene `overrides`), `t_end` time units (one contact
     of t_c = 0.03); velocity and spin of the highest-id grain after it."""
     sc = resolve("smoke").with_overrides({"domain.Lx": 20.0}).with_overrides(list(overrides))
-    y = sc.box_Ly / 2
     with tempfile.TemporaryDirectory() as d:
-        data = Path(d) / "atoms.data"
-        lines = ["# one impact", "", f"{len(atoms)} atoms", f"{decks.ntypes(engine.name)} atom types", "",
-                 "0.0 20 xlo xhi", f"0.0 {sc.box_Ly} ylo yhi", f"0.0 {sc.wind.top} zlo zhi", "", "Atoms", ""]
-        lines += [f"{i} {t} {dia} 1.0 {x} {y} {z}" for i, t, dia, x, z, *_ in atoms]
-        data.write_text("\n".join(lines) + "\n")
-        engine.commands(decks.render_transport(sc, engine.name, bed_data=str(data), outdir=d,
-                                               with_dumps=False).splitlines())
+        _load(engine, sc, atoms, d)
         engine.command("fix antigravity mobile gravity 1.0 vector 0 0 1")  # cancels the deck's gravity
         for i, _, _, _, _, vx, vz in atoms:
             engine.commands([f"group g{i} id {i}", f"velocity g{i} set {vx} 0 {vz} units box"])
@@ -174,3 +179,59 @@ def test_tangential_dashpot_follows_each_engines_cap(engine, case):
     assert abs(v[2] - vz) < 1e-3 * speed
     assert abs(v[0] - vx) < 2e-3 * speed
     assert w[1] == pytest.approx(wy, rel=4e-3)
+
+
+SPLASH_X = (2.3, 6.9, 11.6, 16.1)  # impact points along the 20-long bed
+
+
+def splash(engine, bed: list, x0: float, overrides: tuple = (), speed: float = 15.0, angle: float = 15.0,
+           t_end: float = 2.0) -> tuple[float, int]:
+    """One grain shot into the settled `bed` [(id, type, diameter, x, z)] at x0, `speed` sqrt(g d) and `angle`
+    degrees below the horizontal, with gravity and no wind: the impactor's highest point above the bed top
+    afterwards, and how many bed grains rise by more than 1 d above it (sampled every 0.05 time units)."""
+    sc = resolve("smoke").with_overrides(["domain.Lx=20.0", "initial.condition=rest", *overrides])
+    top = max(a[4] for a in bed)
+    n = len(bed) + 1
+    a = math.radians(angle)
+    with tempfile.TemporaryDirectory() as d:
+        _load(engine, sc, [*bed, (n, 1, 1.0, x0, top + 1.5)], d)
+        engine.commands(["velocity mobile set 0 0 0 units box", f"group imp id {n}",
+                         f"velocity imp set {speed * math.cos(a)} 0 {-speed * math.sin(a)} units box"])
+        chunk, zmax = int(round(0.05 / engine.dt())), None
+        for _ in range(int(round(t_end / 0.05))):
+            engine.run(chunk)
+            order = np.argsort(engine.array("id"))
+            z = engine.array("x")[order, 2]
+            zmax = z if zmax is None else np.maximum(zmax, z)
+        return float(zmax[-1] - top), int((zmax[:-1] > top + 1.0).sum())
+
+
+@pytest.fixture(scope="module")
+def bed(tmp_path_factory) -> list:
+    """A settled smoke bed, 20 long (208 grains), made once by LAMMPS: [(id, type, diameter, x, z)]."""
+    from aeolian.dem.bed import prepare_bed
+
+    where = prepare_bed(resolve("smoke").with_overrides({"domain.Lx": 20.0}), "lammps", tmp_path_factory.mktemp("b"))
+    text = (where / "bed.data").read_text()
+    block = text[text.index("\nAtoms"):].split("\n\n")[1]  # the Atoms section: id type diameter density x y z ...
+    rows = [w.split() for w in block.splitlines()]
+    return [(int(w[0]), int(w[1]), float(w[2]), float(w[4]), float(w[6])) for w in rows]
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.5])
+def test_engines_splash_alike_on_one_bed(bed, friction):
+    """The same bed and the same impacts in both engines. Frictionless the two are one computation: rebound heights
+    equal to 1e-6 and the same ejecta (measured: 2e-8 apart over 31 impacts on a 100-long bed). With friction their
+    tangential laws differ only in the contact lever (r against r - delta/2), and the rebound heights stay within 5%
+    (measured, 31 impacts at 15 sqrt(g d) and 15 degrees: LIGGGHTS lower by 2.2 +- 0.6%, independent of dt)."""
+    law = (f"contact.friction={friction}",)
+    out = {e: [run_in_process(e, splash, bed, x, law, timeout=300) for x in SPLASH_X] for e in decks.ENGINES}
+    (ha, ea), (hb, eb) = (np.array(out[e]).T for e in decks.ENGINES)
+    print(f"friction {friction}: rebound heights LAMMPS {np.round(ha, 4)}, LIGGGHTS {np.round(hb, 4)}; "
+          f"ejecta {ea.astype(int)}, {eb.astype(int)}")
+    assert ha.min() > 1.0  # every impactor rebounds
+    if friction == 0.0:
+        np.testing.assert_allclose(ha, hb, atol=1e-6)
+        assert np.array_equal(ea, eb)
+    else:
+        assert abs(ha.mean() - hb.mean()) < 0.05 * ha.mean()
