@@ -12,11 +12,14 @@ from __future__ import annotations
 import yaml
 
 # First dt / t_c at which the stability map (benchmarks/bench_stability.py) found a run that gains energy or blows
-# up: a settled bed hit at impact speeds v = 1..100 (hops from s ~ 2 to s ~ 1e6), t_c = 0.01-0.1, lowest over two
-# runs of the map on different beds. Hooke: 0.35 at v = 100 (0.45 at v <= 50); Hertz: 0.2 at v >= 50 (its contacts
-# shorten as v^(-1/5)). The scene validator rejects dt > t_c/10, half the lowest of these or less
+# up: a settled bed hit at impact speeds v = 1..100 (hops from s ~ 2 to s ~ 1e6), t_c = 0.01-0.1, lowest over the
+# runs of the map. Hooke: 0.35 at v = 100 with a tangential dashpot, 0.4 at v <= 50 without one (at v = 100 and
+# t_c = 0.03 the grains then tunnel through the bed at any step: the overlap v t_c / pi ~ 1 d, the contact is too
+# soft for the impact); Hertz, with its dashpot calibrated to e: 0.15 at v = 100 (its contacts shorten as v^(-1/5)).
+# The scene validator rejects dt > t_c/MIN_STEPS_PER_CONTACT, half the lowest of these or less
 # (tests/test_stability_validator.py).
-MEASURED_UNSTABLE_DT_OVER_TC = {"hooke": 0.35, "hertz": 0.2}
+MEASURED_UNSTABLE_DT_OVER_TC = {"hooke": 0.35, "hertz": 0.15}
+MIN_STEPS_PER_CONTACT = {"hooke": 10, "hertz": 15}
 
 PRESETS: dict[str, list[str]] = {
     # measured (docs/presets.md, smoke scene, 70 time units, 3 seeds): Q +9.7% +- 8%, cost 0.20-0.24 x the reference

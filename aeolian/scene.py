@@ -6,14 +6,15 @@ sqrt(d/g~). A :class:`Scene` is read from / written to YAML with nested sections
 ``grains``, ``contact``, ``time``, ``coupling``, ``initial``, ``outputs``); keys are addressed with dots
 (``fluid.tau``) by :func:`Scene.with_overrides` and ``aeolian dem scene --set``.
 
-Validation errors are ``ValueError`` naming the key, the value and the fix. A time step above t_c/10 is rejected,
-above t_c/20 it warns (t_c: binary contact time of two mean grains).
+Validation errors are ``ValueError`` naming the key, the value and the fix. A time step above t_c/10 (Hooke) or
+t_c/15 (Hertz) is rejected, above t_c/20 it warns (t_c: binary contact time of two mean grains).
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -33,6 +34,39 @@ PACKING = 0.55  # volume fraction of the settled bed, used only to turn bed_dept
 
 def _err(key: str, value: Any, fix: str) -> ValueError:
     return ValueError(f"scene key '{key}' = {value!r}: {fix}")
+
+
+@functools.lru_cache(maxsize=64)
+def hertz_restitution(kn: float, m_eff: float, r_eff: float, gamma_n: float, speed: float = 1.0) -> float:
+    """Normal restitution of the engines' Hertz law, m_eff x'' = -sqrt(R_eff x) (k_n x + m_eff gamma_n x'), for
+    an impact at `speed`: the rebound speed when the overlap x returns to zero (attractive force allowed, as in
+    both engines)."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(_t, y):
+        return [y[1], -math.sqrt(r_eff * max(y[0], 0.0)) * (kn * y[0] + m_eff * gamma_n * y[1]) / m_eff]
+
+    def separated(_t, y):
+        return y[0]
+    separated.terminal, separated.direction = True, -1
+    t_scale = 2.87 * (m_eff**2 / (r_eff * (0.75 * kn) ** 2 * speed)) ** 0.2  # the elastic contact time
+    sol = solve_ivp(rhs, (0.0, 50 * t_scale), [0.0, speed], events=separated, rtol=1e-10, atol=1e-13,
+                    max_step=t_scale / 200)
+    return -float(sol.y_events[0][0][1]) / speed if sol.t_events[0].size else 0.0
+
+
+@functools.lru_cache(maxsize=64)
+def hertz_damping(kn: float, m_eff: float, r_eff: float, restitution: float, speed: float = 1.0) -> float:
+    """gamma_n that gives the Hertz law of :func:`hertz_restitution` the restitution `restitution` at `speed`."""
+    from scipy.optimize import brentq
+
+    if restitution >= 1.0:
+        return 0.0
+    hi = 1.0
+    while hertz_restitution(kn, m_eff, r_eff, hi, speed) > restitution:
+        hi *= 4.0
+    return float(brentq(lambda g: hertz_restitution(kn, m_eff, r_eff, g, speed) - restitution, 0.0, hi,
+                        xtol=1e-10, rtol=1e-10))
 
 
 @dataclass
@@ -81,7 +115,7 @@ class Contact:
 
 @dataclass
 class Time:
-    dt: Any = "auto"  # time step; "auto" = t_c / 20. Rejected above t_c/10, warns above t_c/20
+    dt: Any = "auto"  # time step; "auto" = t_c / 20. Rejected above t_c/10 (hertz t_c/15), warns above t_c/20
     duration: float = 200.0  # transport time to simulate
 
 
@@ -173,17 +207,20 @@ class Scene:
         t_c = pi / sqrt(k_n/m_eff - gamma_n^2/4) (Schaefer, Dippel & Wolf 1996; Silbert et al. 2001, PRE 64 051302).
         gamma_n multiplies the effective mass in both engines (LAMMPS gran/hooke/history; LIGGGHTS hooke/stiffness
         with absolute_damping off). Hertz: k_n is chosen so that the Hertz contact time at impact speed 1 equals
-        t_c, t_c = 2.87 (m_eff^2 / (R_eff E*^2 v))^(1/5) with F = (4/3) E* sqrt(R_eff) delta^(3/2), k_n = 4/3 E*.
+        t_c, t_c = 2.87 (m_eff^2 / (R_eff E*^2 v))^(1/5) with F = (4/3) E* sqrt(R_eff) delta^(3/2), k_n = 4/3 E*;
+        both engines scale the dashpot by sqrt(R_eff delta) too, so gamma_n is solved for e at impact speed 1
+        (:func:`hertz_damping`; the restitution of this law falls slowly with the impact speed).
         """
         c = self.contact
         m_eff = GRAIN_MASS / 2.0
-        gamma_n = -2.0 * math.log(c.restitution) / c.t_c
         if c.law == "hooke":
+            gamma_n = -2.0 * math.log(c.restitution) / c.t_c
             kn = m_eff * ((math.pi / c.t_c) ** 2 + gamma_n**2 / 4.0)
         else:
             r_eff = 0.25
             e_star = math.sqrt(m_eff**2 / (r_eff * 1.0)) * (2.87 / c.t_c) ** 2.5
             kn = 4.0 / 3.0 * e_star
+            gamma_n = hertz_damping(kn, m_eff, r_eff, c.restitution)
         return {"kn": kn, "kt": c.kt_over_kn * kn, "gamma_n": gamma_n, "gamma_t": c.tangential_damping * gamma_n,
                 "friction": c.friction, "m_eff": m_eff}
 
@@ -305,9 +342,10 @@ class Scene:
                        "use gamma_t/gamma_n >= 0; 0 (no tangential dashpot) gives the same law on both engines")
         if t.dt != "auto":
             _positive("time.dt", t.dt)
-            if t.dt > c.t_c / 10:
-                raise _err("time.dt", t.dt, f"the step must resolve a contact: dt <= t_c/10 = {c.t_c / 10:.4g} "
-                           f"(recommended t_c/20 = {c.t_c / 20:.4g}, or time.dt: auto)")
+            n = presets.MIN_STEPS_PER_CONTACT[c.law]
+            if t.dt > c.t_c / n:
+                raise _err("time.dt", t.dt, f"the step must resolve a contact: dt <= t_c/{n} = {c.t_c / n:.4g} for "
+                           f"the {c.law} law (recommended t_c/20 = {c.t_c / 20:.4g}, or time.dt: auto)")
             if t.dt > c.t_c / 20:
                 warnings.warn(f"scene key 'time.dt' = {t.dt} exceeds t_c/20 = {c.t_c / 20:.4g}: contacts are resolved "
                               "by fewer than 20 steps; prefer time.dt: auto", stacklevel=2)

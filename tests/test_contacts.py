@@ -13,7 +13,7 @@ import pytest
 
 from aeolian import decks
 from aeolian.engines import run_in_process
-from aeolian.scene import resolve
+from aeolian.scene import hertz_restitution, resolve
 
 V0 = (1.5, -1.0)  # (v_x, v_z) of the impacting grain
 FINE = "time.dt=0.00015"  # t_c/200: the law itself, not the engines' t_c/20 discretisation (2-3% in the spin there)
@@ -235,3 +235,39 @@ def test_engines_splash_alike_on_one_bed(bed, friction):
         assert np.array_equal(ea, eb)
     else:
         assert abs(ha.mean() - hb.mean()) < 0.05 * ha.mean()
+
+
+@pytest.mark.parametrize("engine", decks.ENGINES)
+@pytest.mark.parametrize("law", ["hooke", "hertz"])
+def test_head_on_restitution_is_the_scenes(engine, law):
+    """Two mean grains, head on, frictionless: the rebound is contact.restitution = 0.9 at relative speed 1, where
+    both laws are calibrated (k_n from t_c, gamma_n from e). Hooke keeps it at every speed; Hertz, whose dashpot
+    both engines scale by sqrt(R_eff delta), follows the integration of its own equation (0.920 at 0.3, 0.865 at 5;
+    before the calibration the Hertz rebound was 0.996 at speed 1)."""
+    sc = resolve("smoke").with_overrides([f"contact.law={law}"])
+    c = sc.contact_coefficients()
+    for speed in (0.3, 1.0, 5.0):
+        atoms = [(1, 2, 1.0, 2.0, 0.5, 0.0, 0.0), (2, 1, 1.0, 10.0, 5.0, speed / 2, 0.0),
+                 (3, 1, 1.0, 11.1, 5.0, -speed / 2, 0.0)]
+        v, _ = run_in_process(engine, impact, atoms, (f"contact.law={law}", FINE, "contact.friction=0.0"), 0.5,
+                              timeout=300)
+        expected = sc.contact.restitution if law == "hooke" else \
+            hertz_restitution(c["kn"], c["m_eff"], 0.25, c["gamma_n"], speed)
+        assert 2 * v[0] / speed == pytest.approx(expected, abs=2e-3), (law, speed)
+        if speed == 1.0:
+            assert expected == pytest.approx(sc.contact.restitution, abs=1e-6)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_hertz_impacts_agree_between_engines(case):
+    """The Hertz law (no direct integration here): LAMMPS, with its floor in the granular syntax (hertz, mindlin,
+    viscoelastic), against LIGGGHTS' hertz/stiffness, within 0.5% of the grain's speed and 1% in the spin (the
+    levers; measured 0.1% and 0.9%). The legacy `wall/gran hertz/history` floor had given v_x 0.9588 and spin 2.71
+    against LIGGGHTS' 0.6873 and 4.03."""
+    hertz = ("contact.law=hertz", FINE)
+    (va, wa), (vb, wb) = (run_in_process(e, impact, CASES[case], hertz, timeout=300) for e in decks.ENGINES)
+    print(f"hertz {case}: LAMMPS v {np.round(va, 4)} omega_y {wa[1]:.4f}; LIGGGHTS v {np.round(vb, 4)} "
+          f"omega_y {wb[1]:.4f}")
+    speed = math.hypot(*CASES[case][-1][5:])
+    assert abs(va[2] - vb[2]) < 5e-3 * speed and abs(va[0] - vb[0]) < 5e-3 * speed
+    assert wa[1] == pytest.approx(wb[1], rel=0.01)

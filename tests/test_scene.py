@@ -9,7 +9,7 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from aeolian.scene import EXAMPLES, Scene, example_path, resolve
+from aeolian.scene import EXAMPLES, Scene, example_path, hertz_restitution, resolve
 
 
 def test_examples_load_and_round_trip(tmp_path):
@@ -114,3 +114,17 @@ def test_hooke_coefficients_give_contact_time_and_restitution():
     x_end = solve_ivp(rhs, (0, sc.contact.t_c), [0.0, 1.0], rtol=1e-11, atol=1e-13).y[1][-1]
     assert -x_end == pytest.approx(sc.contact.restitution, rel=1e-6)
     assert v_out > 0.85
+
+
+def test_hertz_damping_gives_the_restitution_at_unit_speed():
+    """Hertz: gamma_n is solved so that the engines' law (dashpot scaled by sqrt(R_eff delta)) rebounds with e at
+    impact speed 1; no dashpot rebounds elastically (energy conservation, exact); e falls with the impact speed."""
+    sc = resolve("smoke").with_overrides(["contact.law=hertz"])
+    c = sc.contact_coefficients()
+    k, m = c["kn"], c["m_eff"]
+    assert hertz_restitution(k, m, 0.25, 0.0) == pytest.approx(1.0, abs=1e-6)
+    assert hertz_restitution(k, m, 0.25, c["gamma_n"]) == pytest.approx(sc.contact.restitution, abs=1e-8)
+    e = [hertz_restitution(k, m, 0.25, c["gamma_n"], v) for v in (0.3, 1.0, 5.0)]
+    assert e[0] > e[1] > e[2]
+    assert resolve("smoke").with_overrides(["contact.law=hertz", "contact.restitution=1.0"]) \
+        .contact_coefficients()["gamma_n"] == 0.0

@@ -7,7 +7,7 @@ import warnings
 
 import pytest
 
-from aeolian.presets import MEASURED_UNSTABLE_DT_OVER_TC
+from aeolian.presets import MEASURED_UNSTABLE_DT_OVER_TC, MIN_STEPS_PER_CONTACT
 from aeolian.scene import resolve
 
 T_CS = (0.01, 0.03, 0.1)
@@ -24,7 +24,7 @@ def _scene(law, t_c, frac):
 def test_unstable_region_is_refused(law, t_c):
     limit = MEASURED_UNSTABLE_DT_OVER_TC[law]
     for frac in (limit, 1.25 * limit, 0.5, 1.0, 3.0):
-        with pytest.raises(ValueError, match=r"time\.dt.*t_c/10"):
+        with pytest.raises(ValueError, match=rf"time\.dt.*t_c/{MIN_STEPS_PER_CONTACT[law]}"):
             _scene(law, t_c, frac)
 
 
@@ -34,10 +34,11 @@ def test_refusal_keeps_a_margin_below_the_measured_limit(law):
     for t_c in T_CS:
         with pytest.raises(ValueError):
             _scene(law, t_c, 0.5 * limit * 1.01)  # just above half the limit: refused
-    # the largest accepted step (t_c/10) is at most half the measured limit, and it is accepted with a warning
-    assert 0.1 <= 0.5 * limit + 1e-12
+    # the largest accepted step (t_c/10, Hertz t_c/15) is at most half the measured limit, accepted with a warning
+    largest = 1.0 / MIN_STEPS_PER_CONTACT[law]
+    assert largest <= 0.5 * limit + 1e-12
     with pytest.warns(UserWarning, match="t_c/20"):
-        _scene(law, 0.03, 0.1)
+        _scene(law, 0.03, largest)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         _scene(law, 0.03, 0.05)
