@@ -5,13 +5,12 @@ engine against its own form of the Coulomb cap; and splashes on one settled bed 
 ``-rP`` to see the numbers (docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact")."""
 
 import math
-import tempfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from aeolian import decks
+from aeolian.dem import probes
 from aeolian.engines import run_in_process
 from aeolian.scene import hertz_restitution, resolve
 
@@ -25,30 +24,10 @@ CASES = {
 }
 
 
-def _load(engine, sc, atoms: list, d: str) -> None:
-    """Write `atoms` [(id, type, diameter, x, z, ...)] (density 1, in the plane y = Ly/2) as a data file in `d` and
-    run scene `sc`'s transport deck on it (no wind)."""
-    data = Path(d) / "atoms.data"
-    lines = ["# contacts test", "", f"{len(atoms)} atoms", f"{decks.ntypes(engine.name)} atom types", "",
-             f"0.0 {sc.domain.Lx} xlo xhi", f"0.0 {sc.box_Ly} ylo yhi", f"0.0 {sc.wind.top} zlo zhi", "", "Atoms", ""]
-    lines += [f"{i} {t} {dia} 1.0 {x} {sc.box_Ly / 2} {z}" for i, t, dia, x, z, *_ in atoms]
-    data.write_text("\n".join(lines) + "\n")
-    engine.commands(decks.render_transport(sc, engine.name, bed_data=str(data), outdir=d,
-                                           with_dumps=False).splitlines())
-
-
 def impact(engine, atoms: list, overrides: tuple = (), t_end: float = 0.1) -> tuple[list, list]:
-    """The atoms in the smoke transport deck (gravity cancelled; scene `overrides`), `t_end` time units (one contact
-    of t_c = 0.03); velocity and spin of the highest-id grain after it."""
+    """probes.impact on the smoke scene 20 long, with scene `overrides`."""
     sc = resolve("smoke").with_overrides({"domain.Lx": 20.0}).with_overrides(list(overrides))
-    with tempfile.TemporaryDirectory() as d:
-        _load(engine, sc, atoms, d)
-        engine.command("fix antigravity mobile gravity 1.0 vector 0 0 1")  # cancels the deck's gravity
-        for i, _, _, _, _, vx, vz in atoms:
-            engine.commands([f"group g{i} id {i}", f"velocity g{i} set {vx} 0 {vz} units box"])
-        engine.run(int(round(t_end / engine.dt())))
-        last = int(np.argmax(engine.array("id")))
-        return engine.array("v")[last].tolist(), engine.array("omega")[last].tolist()
+    return probes.impact(engine, sc, atoms, t_end)
 
 
 def _cross_y(a, f) -> float:
@@ -184,26 +163,10 @@ def test_tangential_dashpot_follows_each_engines_cap(engine, case):
 SPLASH_X = (2.3, 6.9, 11.6, 16.1)  # impact points along the 20-long bed
 
 
-def splash(engine, bed: list, x0: float, overrides: tuple = (), speed: float = 15.0, angle: float = 15.0,
-           t_end: float = 2.0) -> tuple[float, int]:
-    """One grain shot into the settled `bed` [(id, type, diameter, x, z)] at x0, `speed` sqrt(g d) and `angle`
-    degrees below the horizontal, with gravity and no wind: the impactor's highest point above the bed top
-    afterwards, and how many bed grains rise by more than 1 d above it (sampled every 0.05 time units)."""
+def splash(engine, bed: list, x0: float, overrides: tuple = ()) -> tuple[float, int]:
+    """probes.splash on the smoke scene 20 long, at rest, with scene `overrides`."""
     sc = resolve("smoke").with_overrides(["domain.Lx=20.0", "initial.condition=rest", *overrides])
-    top = max(a[4] for a in bed)
-    n = len(bed) + 1
-    a = math.radians(angle)
-    with tempfile.TemporaryDirectory() as d:
-        _load(engine, sc, [*bed, (n, 1, 1.0, x0, top + 1.5)], d)
-        engine.commands(["velocity mobile set 0 0 0 units box", f"group imp id {n}",
-                         f"velocity imp set {speed * math.cos(a)} 0 {-speed * math.sin(a)} units box"])
-        chunk, zmax = int(round(0.05 / engine.dt())), None
-        for _ in range(int(round(t_end / 0.05))):
-            engine.run(chunk)
-            order = np.argsort(engine.array("id"))
-            z = engine.array("x")[order, 2]
-            zmax = z if zmax is None else np.maximum(zmax, z)
-        return float(zmax[-1] - top), int((zmax[:-1] > top + 1.0).sum())
+    return probes.splash(engine, sc, bed, x0)
 
 
 @pytest.fixture(scope="module")
@@ -212,10 +175,7 @@ def bed(tmp_path_factory) -> list:
     from aeolian.dem.bed import prepare_bed
 
     where = prepare_bed(resolve("smoke").with_overrides({"domain.Lx": 20.0}), "lammps", tmp_path_factory.mktemp("b"))
-    text = (where / "bed.data").read_text()
-    block = text[text.index("\nAtoms"):].split("\n\n")[1]  # the Atoms section: id type diameter density x y z ...
-    rows = [w.split() for w in block.splitlines()]
-    return [(int(w[0]), int(w[1]), float(w[2]), float(w[4]), float(w[6])) for w in rows]
+    return probes.read_bed(where / "bed.data")
 
 
 @pytest.mark.parametrize("friction", [0.0, 0.5])

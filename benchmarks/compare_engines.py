@@ -1,0 +1,102 @@
+"""LAMMPS against LIGGGHTS on the same physics: a seed ensemble of coupled smoke runs, or splashes on one shared bed.
+
+    .venv/bin/python benchmarks/compare_engines.py ensemble --seeds 10007,10009,10037 [--set contact.friction=0]
+    .venv/bin/python benchmarks/compare_engines.py splash [--impacts 31] [--set contact.friction=0] [--pair granular]
+
+`ensemble`: for each seed (a prime above 10000) and engine, the smoke scene run for --duration time units (240),
+each seed its own bed and launch, two runs at a time; Q averaged over t >= --steady (120). Prints Q per run, each
+engine's mean +- (scatter / sqrt n), the difference in combined errors, Welch's t-test and the Mann-Whitney test.
+Twelve seeds per engine take about 10 min on two cores. `splash`: one bed made by LAMMPS for the smoke scene
+(Lx = 100) given to both engines, --impacts impacts of one grain at 15 sqrt(g d) and 15 degrees along it; prints
+the impactor's mean rebound height and ejecta per engine and the paired differences (docs/dem.md, "LAMMPS against
+LIGGGHTS, contact by contact", has the measured tables).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from aeolian import decks
+from aeolian.dem import probes
+from aeolian.dem.bed import prepare_bed
+from aeolian.dem.runner import run
+from aeolian.engines import run_in_process
+from aeolian.scene import resolve
+
+
+def _mean_error(x: np.ndarray) -> tuple[float, float]:
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan")
+
+
+def _compare(name: str, a: np.ndarray, b: np.ndarray) -> None:
+    (ma, ea), (mb, eb) = _mean_error(a), _mean_error(b)
+    print(f"{name}: LAMMPS {ma:.4f} +- {ea:.4f}, LIGGGHTS {mb:.4f} +- {eb:.4f}, difference {ma - mb:+.4f} = "
+          f"{(ma - mb) / np.hypot(ea, eb):+.2f} combined errors; Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.3g}, "
+          f"Mann-Whitney p = {stats.mannwhitneyu(a, b).pvalue:.3g}")
+
+
+def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: float, root: Path) -> None:
+    def one(engine, seed):
+        scene = resolve("smoke").with_overrides([f"time.duration={duration}", f"outputs.profiles.start={steady}",
+                                                 f"seed={seed}", *overrides])
+        return run(scene, engine, root / f"{engine}-{seed}", beds=root / "beds", progress=False)["Q_mean"]
+
+    jobs = [(e, s) for s in seeds for e in decks.ENGINES]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        q = dict(zip(jobs, pool.map(lambda job: one(*job), jobs)))
+    for e in decks.ENGINES:
+        print(f"{e:9s} Q per seed: " + ", ".join(f"{s} {q[e, s]:.4f}" for s in seeds))
+    _compare("Q", *(np.array([q[e, s] for s in seeds]) for e in decks.ENGINES))
+
+
+def _splash_child(engine, scene, bed: list, x0: float, pair: str) -> tuple[float, int]:
+    if pair == "granular" and engine.name == "lammps":  # the pair granular form of the law (this child only)
+        render = decks.render_transport
+        decks.render_transport = lambda *a, **k: render(*a, lammps_pair="granular", **k)
+    return probes.splash(engine, scene, bed, x0)
+
+
+def splash(impacts: int, overrides: list[str], pair: str, root: Path) -> None:
+    scene = resolve("smoke").with_overrides(["initial.condition=rest", *overrides])
+    bed = probes.read_bed(prepare_bed(resolve("smoke"), "lammps", root / "beds") / "bed.data")
+    xs = np.linspace(3.0, scene.domain.Lx - 3.0, impacts)
+
+    out = {e: [run_in_process(e, _splash_child, scene, bed, float(x), pair, timeout=600) for x in xs]
+           for e in decks.ENGINES}
+    (ha, ea), (hb, eb) = (np.array(out[e], dtype=float).T for e in decks.ENGINES)
+    _compare("rebound height", ha, hb)
+    _compare("ejecta", ea, eb)
+    d = ha - hb
+    print(f"paired rebound-height difference LAMMPS - LIGGGHTS: {d.mean():+.4g} +- {d.std(ddof=1) / np.sqrt(d.size):.2g}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="what", required=True)
+    en = sub.add_parser("ensemble")
+    en.add_argument("--seeds", default="10007,10009,10037", help="comma-separated primes above 10000")
+    en.add_argument("--duration", type=float, default=240.0)
+    en.add_argument("--steady", type=float, default=120.0)
+    sp = sub.add_parser("splash")
+    sp.add_argument("--impacts", type=int, default=31)
+    sp.add_argument("--pair", choices=("legacy", "granular"), default="legacy", help="LAMMPS pair style")
+    for p in (en, sp):
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene override (repeatable)")
+        p.add_argument("--out", default=None, help="keep the runs here (default: a temporary directory)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="aeolian-compare-") as tmp:
+        root = Path(args.out or tmp)
+        if args.what == "ensemble":
+            ensemble([int(s) for s in args.seeds.split(",")], args.set, args.duration, args.steady, root)
+        else:
+            splash(args.impacts, args.set, args.pair, root)
+
+
+if __name__ == "__main__":
+    main()
