@@ -36,9 +36,9 @@ def _mean_error(x: np.ndarray) -> tuple[float, float]:
 
 def _compare(name: str, a: np.ndarray, b: np.ndarray) -> None:
     (ma, ea), (mb, eb) = _mean_error(a), _mean_error(b)
+    welch, mw = stats.ttest_ind(a, b, equal_var=False).pvalue, stats.mannwhitneyu(a, b).pvalue
     print(f"{name}: LAMMPS {ma:.4f} +- {ea:.4f}, LIGGGHTS {mb:.4f} +- {eb:.4f}, difference {ma - mb:+.4f} = "
-          f"{(ma - mb) / np.hypot(ea, eb):+.2f} combined errors; Welch p = {stats.ttest_ind(a, b, equal_var=False).pvalue:.3g}, "
-          f"Mann-Whitney p = {stats.mannwhitneyu(a, b).pvalue:.3g}")
+          f"{(ma - mb) / np.hypot(ea, eb):+.2f} combined errors; Welch p = {welch:.3g}, Mann-Whitney p = {mw:.3g}")
 
 
 def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: float, root: Path) -> None:
@@ -73,7 +73,8 @@ def splash(impacts: int, overrides: list[str], pair: str, root: Path) -> None:
     _compare("rebound height", ha, hb)
     _compare("ejecta", ea, eb)
     d = ha - hb
-    print(f"paired rebound-height difference LAMMPS - LIGGGHTS: {d.mean():+.4g} +- {d.std(ddof=1) / np.sqrt(d.size):.2g}")
+    err = d.std(ddof=1) / np.sqrt(d.size)
+    print(f"paired rebound-height difference LAMMPS - LIGGGHTS: {d.mean():+.4g} +- {err:.2g}")
 
 
 def main() -> None:

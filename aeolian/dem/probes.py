@@ -68,4 +68,5 @@ def read_bed(path: str | Path) -> list:
     """The Atoms section of a bed's data file (``bed.data`` of ``aeolian dem bed``) as [(id, type, diameter, x, z)]."""
     text = Path(path).read_text()
     block = text[text.index("\nAtoms"):].split("\n\n")[1]  # id type diameter density x y z ...
-    return [(int(w[0]), int(w[1]), float(w[2]), float(w[4]), float(w[6])) for w in (r.split() for r in block.splitlines())]
+    rows = (r.split() for r in block.splitlines())
+    return [(int(w[0]), int(w[1]), float(w[2]), float(w[4]), float(w[6])) for w in rows]
