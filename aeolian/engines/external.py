@@ -65,6 +65,30 @@ def rows(rows_address: int | None, n: int, cache: dict, key: str = "fext") -> np
     return reused_view(cache, key, data, n, make)
 
 
+class ArrayViews:
+    """An engine's ``arrays(*names)``: the views of the last call, reused while the names and the Atom object's
+    (nlocal, nmax) stay the same (both engines reallocate every per-atom array only with a new nmax, and sort in
+    place). `counts()` gives (nlocal, nmax), or () when they cannot be read (then no reuse); `view(name, n)` makes
+    one view. The engine calls :meth:`drop` when a command or a run may have changed the storage."""
+
+    def __init__(self, counts: Callable[[], tuple], view: Callable[[str, int], np.ndarray], nlocal: Callable[[], int]):
+        self._counts, self._view, self._nlocal = counts, view, nlocal
+        self._hit: tuple | None = None  # ((names, nlocal, nmax), views)
+
+    def __call__(self, names: tuple[str, ...]) -> tuple[np.ndarray, ...]:
+        counts = self._counts()
+        key = (names, *counts)
+        if counts and self._hit is not None and self._hit[0] == key:
+            return self._hit[1]
+        n = counts[0] if counts else self._nlocal()
+        views = tuple([self._view(name, n) for name in names])
+        self._hit = (key, views) if counts else None
+        return views
+
+    def drop(self) -> None:
+        self._hit = None
+
+
 class ExternalForce:
     """One external-force fix's Python side: `callback` every `every` steps on `engine`'s local atoms.
 

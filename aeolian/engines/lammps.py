@@ -26,7 +26,7 @@ import numpy as np
 
 from ._mpi import import_lammps
 from .base import EngineError, ForceCallback
-from .external import ExternalForce, reused_view
+from .external import ArrayViews, ExternalForce, reused_view
 
 # styles the project's scenes need (category, style); checked at open
 REQUIRED_STYLES: tuple[tuple[str, str], ...] = (
@@ -109,8 +109,8 @@ class LammpsEngine:
         self._ext: dict[str, ExternalForce] = {}  # fix id -> its callback
         self._known_arrays: set[str] = set()  # per-atom names that this atom style has
         self._views: dict[str, tuple[int, int, np.ndarray]] = {}  # name -> (data address, nlocal, numpy view)
-        self._arrays_hit: tuple | None = None  # ((names, nlocal, nmax), views) of the last arrays() call
         self._counts: tuple | None = None  # c_int views of atom->nlocal, atom->nmax
+        self._arrays = ArrayViews(self._atom_counts, self._view, self.nlocal)
         # private prototypes of library calls (the lammps module re-types its shared ones on every call, and wraps
         # the external-force callback in one that builds three numpy arrays per call)
         self._c_set_callback = self._lmp.lib["lammps_set_fix_external_callback"]
@@ -152,7 +152,8 @@ class LammpsEngine:
     def command(self, line: str) -> None:
         """Execute one LAMMPS input line; EngineError with LAMMPS' message and the fix on failure."""
         self._dirty = True
-        self._arrays_hit = self._counts = None
+        self._counts = None
+        self._arrays.drop()
         try:
             self._lmp.command(line)
         except Exception as exc:
@@ -169,7 +170,8 @@ class LammpsEngine:
         if not os.path.isfile(path):
             raise FileNotFoundError(f"LAMMPS input file {path} does not exist; give the path of an existing deck")
         self._dirty = True
-        self._arrays_hit = self._counts = None
+        self._counts = None
+        self._arrays.drop()
         try:
             self._lmp.file(str(path))
         except Exception as exc:
@@ -183,7 +185,7 @@ class LammpsEngine:
         if nsteps < 0:
             raise ValueError(f"nsteps={nsteps} must be >= 0")
         self._prime_callbacks()
-        self._arrays_hit = None
+        self._arrays.drop()
         pre = "yes" if self._dirty else "no"
         try:
             self._lmp.command(f"run {nsteps} pre {pre} post no")
@@ -228,20 +230,15 @@ class LammpsEngine:
         atom->nmax stay the same (the coupling callback's fetch: two integer reads instead of a library call per
         array). LAMMPS (re)allocates every per-atom array in AtomVec::grow, which always sets a new nmax; sorting
         permutes in place (growing first if no row is spare). Commands and runs drop the cached views."""
-        key = (names, *self._atom_counts())
-        if self._arrays_hit is not None and self._arrays_hit[0] == key:
-            return self._arrays_hit[1]
-        views = tuple([self._view(name, key[1]) for name in names])
-        self._arrays_hit = (key, views)
-        return views
+        return self._arrays(names)
 
-    def _atom_counts(self) -> tuple[int, int]:
-        """(nlocal, nmax) through c_int views of the Atom object's members (valid as long as the Atom object: a
-        command such as `clear` replaces it, so commands drop the views)."""
+    def _atom_counts(self) -> tuple[int, int] | tuple[()]:
+        """(nlocal, nmax) through c_int views of the Atom object's members, () before there is one (valid as long as
+        the Atom object: a command such as `clear` replaces it, so commands drop the views)."""
         if self._counts is None:
             p = [self._c_global(self._lmp.lmp, k) for k in (b"nlocal", b"nmax")]
             if not all(p):
-                return 0, 0
+                return ()
             self._counts = tuple(ctypes.c_int.from_address(a) for a in p)
         return self._counts[0].value, self._counts[1].value
 

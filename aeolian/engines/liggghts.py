@@ -34,7 +34,7 @@ import numpy as np
 
 from ._mpi import claim
 from .base import EngineError, ForceCallback
-from .external import ExternalForce, reused_view, rows
+from .external import ArrayViews, ExternalForce, reused_view, rows
 
 LIBRARY = os.environ.get("AEOLIAN_LIGGGHTS_LIB", "libliggghts.so.3")
 _FIX_INSTALL = ("install Debian's LIGGGHTS: `sudo apt-get install --no-install-recommends liggghts libliggghts3 "
@@ -227,8 +227,8 @@ class LiggghtsEngine:
         self._dirty = True
         self._ext: dict[str, ExternalForce] = {}  # fix id -> its callback
         self._views: dict[str, tuple[int, int, np.ndarray]] = {}  # name -> (data address, nlocal, numpy view)
-        self._arrays_hit: tuple | None = None  # ((names, nlocal, nmax), views) of the last arrays() call
         self._counts: tuple | None = None  # c_int views of atom->nlocal, atom->nmax; () if the layout is not 3.8's
+        self._arrays = ArrayViews(self._atom_counts, self._view, self.nlocal)
         self.commands(["variable aeolian_step equal step", "variable aeolian_time equal time"])
 
     # -- information -------------------------------------------------------------------------------------------
@@ -270,7 +270,8 @@ class LiggghtsEngine:
         """Execute one LIGGGHTS input line. An error in it ENDS THE PROCESS (LIGGGHTS calls exit)."""
         self._check_line(line)
         self._dirty = True
-        self._arrays_hit = self._counts = None
+        self._counts = None
+        self._arrays.drop()
         self._lib.lammps_command(self._ptr, line.encode())
 
     def commands(self, lines: Iterable[str]) -> None:
@@ -282,7 +283,8 @@ class LiggghtsEngine:
         if not os.path.isfile(path):
             raise FileNotFoundError(f"LIGGGHTS input file {path} does not exist; give the path of an existing deck")
         self._dirty = True
-        self._arrays_hit = self._counts = None
+        self._counts = None
+        self._arrays.drop()
         self._lib.lammps_file(self._ptr, str(path).encode())
 
     # -- globals -------------------------------------------------------------------------------------------------
@@ -333,14 +335,7 @@ class LiggghtsEngine:
         """Several per-atom arrays at once, as :meth:`array`; within a run, the same views while atom->nlocal and
         atom->nmax stay the same (as in LAMMPS, from which LIGGGHTS 3.8's Atom and AtomVec::grow come: every
         per-atom array is reallocated only with a new nmax). Commands and runs drop the cached views."""
-        counts = self._atom_counts()
-        key = (names, *counts)
-        if counts and self._arrays_hit is not None and self._arrays_hit[0] == key:
-            return self._arrays_hit[1]
-        n = counts[0] if counts else self.nlocal()
-        views = tuple([self._view(name, n) for name in names])
-        self._arrays_hit = (key, views) if counts else None
-        return views
+        return self._arrays(names)
 
     def _atom_counts(self) -> tuple[int, int] | tuple[()]:
         """(nlocal, nmax) through c_int views of the Atom object, () if its layout is not LIGGGHTS 3.8's. The library
@@ -457,7 +452,7 @@ class LiggghtsEngine:
         if nsteps < 0:
             raise ValueError(f"nsteps={nsteps} must be >= 0")
         self._prime_callbacks()
-        self._arrays_hit = None
+        self._arrays.drop()
         pre = "yes" if self._dirty else "no"
         self._lib.lammps_command(self._ptr, f"run {nsteps} pre {pre} post no".encode())
         self._dirty = False
