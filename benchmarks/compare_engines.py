@@ -55,19 +55,12 @@ def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: fl
     _compare("Q", *(np.array([q[e, s] for s in seeds]) for e in decks.ENGINES))
 
 
-def _splash_child(engine, scene, bed: list, x0: float, pair: str) -> tuple[float, int]:
-    if pair == "granular" and engine.name == "lammps":  # the pair granular form of the law (this child only)
-        render = decks.render_transport
-        decks.render_transport = lambda *a, **k: render(*a, lammps_pair="granular", **k)
-    return probes.splash(engine, scene, bed, x0)
-
-
 def splash(impacts: int, overrides: list[str], pair: str, root: Path) -> None:
     scene = resolve("smoke").with_overrides(["initial.condition=rest", *overrides])
     bed = probes.read_bed(prepare_bed(resolve("smoke"), "lammps", root / "beds") / "bed.data")
     xs = np.linspace(3.0, scene.domain.Lx - 3.0, impacts)
 
-    out = {e: [run_in_process(e, _splash_child, scene, bed, float(x), pair, timeout=600) for x in xs]
+    out = {e: [run_in_process(e, probes.splash, scene, bed, float(x), lammps_pair=pair, timeout=600) for x in xs]
            for e in decks.ENGINES}
     (ha, ea), (hb, eb) = (np.array(out[e], dtype=float).T for e in decks.ENGINES)
     _compare("rebound height", ha, hb)

@@ -62,8 +62,9 @@ def direct_impact(atoms: list, cap: str = "total", overrides: tuple = (), t_end:
     spin = np.zeros(n_at)
     history: dict = {}
 
-    def tangential(key, vt, fn, m_eff):
-        xi = history.get(key, np.zeros(2)) + vt * dt
+    def tangential(key, n, vt, fn, m_eff):
+        xi = history.get(key, np.zeros(2))
+        xi = xi - n * (n @ xi) + vt * dt  # the last step's displacement turned into this tangent plane, plus v_t dt
         if cap == "total":
             ft = -(kt * xi + m_eff * gt * vt)
             size = np.hypot(*ft)
@@ -89,9 +90,7 @@ def direct_impact(atoms: list, cap: str = "total", overrides: tuple = (), t_end:
                 a = np.array([0.0, -(rad[i] - (0.5 * delta if arm == "overlap" else 0.0))])
                 v = vel[i] + _spin_velocity(spin[i], a)
                 fn = kn * delta - mass[i] * gn * v[1]
-                xi_old = history.get((i, "wall"), np.zeros(2))
-                history[(i, "wall")] = xi_old - n * (n @ xi_old)
-                ft = tangential((i, "wall"), v - n * (n @ v), fn, mass[i])
+                ft = tangential((i, "wall"), n, v - n * (n @ v), fn, mass[i])
                 force[i] += fn * n + ft
                 torque[i] += _cross_y(a, ft)
             else:
@@ -110,9 +109,7 @@ def direct_impact(atoms: list, cap: str = "total", overrides: tuple = (), t_end:
                 v = vel[i] + _spin_velocity(spin[i], a_i) - vel[j] - _spin_velocity(spin[j], a_j)
                 m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
                 fn = kn * delta - m_eff * gn * (n @ v)
-                xi_old = history.get((i, j), np.zeros(2))
-                history[(i, j)] = xi_old - n * (n @ xi_old)
-                ft = tangential((i, j), v - n * (n @ v), fn, m_eff)
+                ft = tangential((i, j), n, v - n * (n @ v), fn, m_eff)
                 force[i] += fn * n + ft
                 force[j] -= fn * n + ft
                 torque[i] += _cross_y(a_i, ft)

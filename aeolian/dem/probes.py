@@ -18,8 +18,9 @@ from aeolian import decks
 from aeolian.scene import Scene
 
 
-def load(engine, scene: Scene, atoms: list, directory: str) -> None:
-    """Write `atoms` as a data file in `directory` and run `scene`'s transport deck on it (no wind)."""
+def load(engine, scene: Scene, atoms: list, directory: str, lammps_pair: str = "legacy") -> None:
+    """Write `atoms` as a data file in `directory` and run `scene`'s transport deck on it (no wind; `lammps_pair`
+    as in :func:`aeolian.decks.render_transport`)."""
     data = Path(directory) / "atoms.data"
     lines = ["# aeolian probe", "", f"{len(atoms)} atoms", f"{decks.ntypes(engine.name)} atom types", "",
              f"0.0 {scene.domain.Lx} xlo xhi", f"0.0 {scene.box_Ly} ylo yhi", f"0.0 {scene.wind.top} zlo zhi", "",
@@ -27,7 +28,7 @@ def load(engine, scene: Scene, atoms: list, directory: str) -> None:
     lines += [f"{i} {t} {dia} 1.0 {x} {scene.box_Ly / 2} {z}" for i, t, dia, x, z, *_ in atoms]
     data.write_text("\n".join(lines) + "\n")
     engine.commands(decks.render_transport(scene, engine.name, bed_data=str(data), outdir=directory,
-                                           with_dumps=False).splitlines())
+                                           with_dumps=False, lammps_pair=lammps_pair).splitlines())
 
 
 def impact(engine, scene: Scene, atoms: list, t_end: float = 0.1) -> tuple[list, list]:
@@ -44,7 +45,7 @@ def impact(engine, scene: Scene, atoms: list, t_end: float = 0.1) -> tuple[list,
 
 
 def splash(engine, scene: Scene, bed: list, x0: float, speed: float = 15.0, angle: float = 15.0,
-           t_end: float = 2.0) -> tuple[float, int]:
+           t_end: float = 2.0, lammps_pair: str = "legacy") -> tuple[float, int]:
     """One grain shot into the settled `bed` [(id, type, diameter, x, z)] at x0, `speed` sqrt(g d) and `angle`
     degrees below the horizontal, with gravity: the impactor's highest point above the bed top afterwards, and how
     many bed grains rise by more than 1 d above it (sampled every 0.05 time units)."""
@@ -52,7 +53,7 @@ def splash(engine, scene: Scene, bed: list, x0: float, speed: float = 15.0, angl
     n = len(bed) + 1
     a = math.radians(angle)
     with tempfile.TemporaryDirectory() as d:
-        load(engine, scene, [*bed, (n, 1, 1.0, x0, top + 1.5)], d)
+        load(engine, scene, [*bed, (n, 1, 1.0, x0, top + 1.5)], d, lammps_pair)
         engine.commands(["velocity mobile set 0 0 0 units box", f"group imp id {n}",
                          f"velocity imp set {speed * math.cos(a)} 0 {-speed * math.sin(a)} units box"])
         chunk, zmax = int(round(0.05 / engine.dt())), None
