@@ -95,8 +95,9 @@ def couple(x, v, radius, types, f, u, du, params, forces, fema, sums) -> tuple:
 
     For each grain: the blow-up guards (positions and velocities finite, the largest |v|^2); a grain that is not
     finite is skipped (no index is computed from a NaN). If any grain is not finite or faster than
-    sqrt(v_limit2), `forces` is zeroed at the end and the average and the sums are left as they were. For each mobile grain (type 1): u_x at its centre, linear on the wind grid (u on the edges, du = diff(u),
-    cells from wind_cell); the Eq. S1 drag F = pi/(8 s) d^2 C_d |u_r| u_r with
+    sqrt(v_limit2), `forces` is zeroed at the end and the average and the sums are left as they were. For each
+    mobile grain (type 1): u_x at its centre, linear on the wind grid (u on the edges, du = diff(u), cells from
+    wind_cell); the Eq. S1 drag F = pi/(8 s) d^2 C_d |u_r| u_r with
     C_d |u_r| = ((Re_c nu/d)^(1/m) + (C_d_inf |u_r|)^(1/m))^m, finite at u_r = 0; F_x summed per wind-grid cell.
     Glued grains (type 2) take no drag. Then the moving average of the force density (per unit volume):
     fema += weight (F_x per cell * inv_cell_volume - fema).

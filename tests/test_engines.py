@@ -124,7 +124,8 @@ def shapes_target(engine) -> dict:
     # 400 more grains (commands drop the cached views; nmax, here the first allocation of 16384 rows in LAMMPS,
     # changes only with a reallocation): arrays() must not hand back the old views
     engine.commands([line for k in range(400)
-                     for line in grain(name, -4.5 + k % 10, -4.5 + (k // 10) % 10, 12 + 1.5 * (k // 100))] + ["set group all diameter 1 density 1"])
+                     for line in grain(name, -4.5 + k % 10, -4.5 + (k // 10) % 10, 12 + 1.5 * (k // 100))]
+                    + ["set group all diameter 1 density 1"])
     x_new = engine.arrays("x")[0]
     out["arrays_after_growth"] = (x_new.shape, np.array_equal(x_new, engine.array("x")),
                                   np.shares_memory(x_new, engine.array("x")))
