@@ -107,6 +107,7 @@ class Coupler:
         self.u = self._solve(np.zeros(nb + 1), 0.0)  # law of the wall until grains take momentum
         self.v_limit = 2.0 * float(np.max(self.u)) + 20.0
         self._sums = np.zeros(len(kernels.COUPLE_SUMS))  # time-series sums since the last row, added by the kernel
+        self.v2max = 0.0  # the highest grain speed squared the coupling has seen (the run's summary reports it)
         self.failure: str | None = None
         self.profiles = profiles  # optional aeolian.profiles.ProfileAccumulator fed in-situ
         self.profile_every_calls = 0  # set with `profiles` by the runner: a frame every this many calls
@@ -194,6 +195,8 @@ class Coupler:
         if not finite or v2max > self._params[_V_LIMIT2]:  # the kernel zeroed the forces and kept the average
             self._check(finite, v2max, engine)
             return forces
+        if v2max > self.v2max:
+            self.v2max = v2max
         z = x[:, 2]
         if self._rough:
             self.zsema += self.weight * (self.surface_zs(z, np.sqrt(np.einsum("ij,ij->i", v, v))) - self.zsema)
@@ -277,7 +280,7 @@ class Coupler:
     def state(self) -> dict:
         return {"fema": self.fema.copy(), "zsema": self.zsema, "calls": self.calls, "clipped": self.clipped,
                 "u": self.u.copy(), "z_s": self.z_s, "last_taug": self.last_taug.copy(), "z_b": self.z_b,
-                "z_w": self.z_w}
+                "z_w": self.z_w, "v2max": self.v2max}
 
     def load_state(self, st: dict) -> None:
         missing = sorted({"fema", "zsema", "calls", "clipped", "u", "z_s", "last_taug", "z_b"} - set(st))
@@ -295,6 +298,7 @@ class Coupler:
         self.last_taug = np.asarray(st["last_taug"], float)
         self.z_b = float(st["z_b"])
         self.z_w = float(st.get("z_w", max(0.0, self.z_b - self.wall_depth)))
+        self.v2max = float(st.get("v2max", 0.0))
 
 
 def solve_nodes(edges: np.ndarray, fine_top: float, stretch: float = 1.1) -> np.ndarray:

@@ -28,6 +28,9 @@ import yaml
 from aeolian import presets
 
 GRAIN_MASS = math.pi / 6.0  # mass of a grain of diameter 1 and density 1
+# Head-on overlap (in d) above which a run's summary warns that its contacts are too soft for its fastest grains (at
+# half a diameter a grain's centre reaches the other's surface; at ~1 d grains tunnel through the bed, presets.py)
+SOFT_OVERLAP = 0.5
 DRAG_PRESETS = {"duran": (24.0, 0.5, 2.0), "kamath": (32.0, 1.0, 1.5)}  # Eq. S1 [Re_c, C_d_inf, m]
 PACKING = 0.55  # volume fraction of the settled bed, used only to turn bed_depth into a grain count
 
@@ -223,6 +226,16 @@ class Scene:
             gamma_n = hertz_damping(kn, m_eff, r_eff, c.restitution)
         return {"kn": kn, "kt": c.kt_over_kn * kn, "gamma_n": gamma_n, "gamma_t": c.tangential_damping * gamma_n,
                 "friction": c.friction, "m_eff": m_eff}
+
+    def head_on_overlap(self, speed: float) -> float:
+        """Peak overlap (in d) of two mean grains meeting head on at relative speed `speed`, undamped (an upper
+        bound): Hooke delta = v sqrt(m_eff / k_n) ~ v t_c / pi; Hertz, from (8/15) E* sqrt(R_eff) delta^(5/2) =
+        m_eff v^2 / 2 with E* = 3 k_n / 4."""
+        c = self.contact_coefficients()
+        if self.contact.law == "hooke":
+            return speed * math.sqrt(c["m_eff"] / c["kn"])
+        e_star, r_eff = 0.75 * c["kn"], 0.25
+        return (15.0 * c["m_eff"] * speed**2 / (16.0 * e_star * math.sqrt(r_eff))) ** 0.4
 
     # ---------------------------------------------------------------- (de)serialisation
     def to_dict(self) -> dict:

@@ -77,6 +77,8 @@ def run_parameters(rundir: Path, summary: dict) -> dict:
         "domain": scene.get("domain", {}).get("kind"), "Lx": scene.get("domain", {}).get("Lx"),
         "Ly": scene.get("domain", {}).get("Ly"),
         "n_grains": summary.get("n_grains"), "t_end": summary.get("t_end"),
+        "t_c": scene.get("contact", {}).get("t_c"), "v_max": summary.get("v_max"),
+        "head_on_overlap": summary.get("head_on_overlap"),
     }
     return out
 

@@ -1,10 +1,11 @@
 """Run-summary statistics: the standard error of a correlated series against an AR(1) process of known
-autocorrelation time."""
+autocorrelation time; the soft-contact check of the summary."""
 
 import numpy as np
 import pytest
 from scipy.signal import lfilter
 
+from aeolian.scene import resolve
 from aeolian.stats import mean_error
 
 
@@ -42,3 +43,27 @@ def test_runs_started_together_share_one_bed(tmp_path):
     made = json.loads((beds[0] / "bed.json").read_text())
     assert made["n_glued"] > 0 and not beds[0].with_name(beds[0].name + ".partial").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([beds[0].name, beds[0].name + ".lock"])
+
+
+def test_soft_contacts_warn_with_a_contact_time_that_fixes_them():
+    """The summary's soft-contact check: quiet below SOFT_OVERLAP; above it a warning naming the speed and the
+    overlap, whose suggested contact time gives SOFT_OVERLAP at that speed."""
+    import re
+    import warnings
+
+    from aeolian.dem.runner import _contact_softness
+    from aeolian.scene import SOFT_OVERLAP
+
+    scene = resolve("smoke")
+    slow = 0.5 * SOFT_OVERLAP / scene.head_on_overlap(1.0)  # the overlap is linear in the speed (Hooke)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet = _contact_softness(scene, slow)
+    assert quiet["warnings"] == [] and quiet["head_on_overlap"] == pytest.approx(0.5 * SOFT_OVERLAP)
+    with pytest.warns(UserWarning, match="soft contacts") as record:
+        loud = _contact_softness(scene, 91.0)
+    assert loud["head_on_overlap"] == pytest.approx(scene.head_on_overlap(91.0))
+    assert loud["head_on_overlap"] > SOFT_OVERLAP and "91" in loud["warnings"][0]
+    t_c = float(re.search(r"lower contact.t_c to ([0-9.e-]+)", str(record[0].message)).group(1))
+    fixed = scene.with_overrides([f"contact.t_c={t_c}"])
+    assert fixed.head_on_overlap(91.0) == pytest.approx(SOFT_OVERLAP, rel=0.05)

@@ -128,3 +128,24 @@ def test_hertz_damping_gives_the_restitution_at_unit_speed():
     assert e[0] > e[1] > e[2]
     assert resolve("smoke").with_overrides(["contact.law=hertz", "contact.restitution=1.0"]) \
         .contact_coefficients()["gamma_n"] == 0.0
+
+
+@pytest.mark.parametrize("law", ["hooke", "hertz"])
+def test_head_on_overlap_is_the_undamped_peak(law):
+    """Scene.head_on_overlap against solve_ivp of m_eff x'' = -F(x) (no dashpot) up to x' = 0, at three speeds; the
+    overlap grows as t_c at a given speed for both laws (the runner's advice on soft contacts relies on it)."""
+    sc = resolve("smoke").with_overrides([f"contact.law={law}"])
+    c = sc.contact_coefficients()
+    k, m = c["kn"], c["m_eff"]
+    force = (lambda x: k * x) if law == "hooke" else (lambda x: k * math.sqrt(0.25 * max(x, 0.0)) * max(x, 0.0))
+
+    def turn(t, y):
+        return y[1]
+    turn.terminal, turn.direction = True, -1
+    for v in (1.0, 10.0, 50.0):
+        sol = solve_ivp(lambda t, y: [y[1], -force(y[0]) / m], (0, 1), [0.0, v], events=turn, rtol=1e-11, atol=1e-13)
+        assert sc.head_on_overlap(v) == pytest.approx(sol.y_events[0][0][0], rel=1e-6)
+    if law == "hooke":
+        assert sc.head_on_overlap(10.0) == pytest.approx(10.0 * sc.contact.t_c / math.pi, rel=0.01)
+    stiffer = resolve("smoke").with_overrides([f"contact.law={law}", f"contact.t_c={sc.contact.t_c / 2}"])
+    assert stiffer.head_on_overlap(10.0) == pytest.approx(0.5 * sc.head_on_overlap(10.0), rel=0.01)

@@ -34,6 +34,7 @@ import os
 import shutil
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ import numpy as np
 from aeolian import decks
 from aeolian.coupling import BlowUp, Coupler
 from aeolian.dem.bed import prepare_bed
-from aeolian.scene import Scene
+from aeolian.scene import SOFT_OVERLAP, Scene
 from aeolian.stats import mean_error
 
 SERIES_COLUMNS = ("t", "step", "Q", "moving", "glued_fx", "drag_fx", "tau_f_surface", "z_b", "z_s", "u_top", "zmax",
@@ -156,6 +157,7 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
         "t_end": result["t"], "steady_from": t_start, "Q_mean": q_mean, "Q_err": q_err, "Q_tau": q_tau,
         "glued_fx_mean": g_mean, "drag_fx_mean": d_mean, "tau": scene.fluid.tau,
         "moving_mean": float(steady.moving.mean()) if len(steady) else float("nan"),
+        **_contact_softness(scene, result.get("v_max", float("nan"))),
         "wall_seconds_last_start": wall, "atom_steps_per_second_last_start": result["atom_steps_per_s"],
         "paths": {"bed": str(bed), "series": str(out / "series.csv"), "scene": str(out / "scene.yaml"),
                   "profiles": str(out / "profiles.csv") if (out / "profiles.csv").exists() else None,
@@ -167,6 +169,21 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
     os.replace(tmp, out / "summary.json")
     (out / "DONE").write_text("complete\n")
     return summary
+
+
+def _contact_softness(scene: Scene, v_max: float) -> dict:
+    """The fastest grain speed of the run, the head-on overlap at that speed (Scene.head_on_overlap) and, above
+    SOFT_OVERLAP, a warning (also on stderr) with the contact time that would bring it back."""
+    overlap = scene.head_on_overlap(v_max) if math.isfinite(v_max) else float("nan")
+    out = {"v_max": v_max, "head_on_overlap": overlap, "warnings": []}
+    if overlap > SOFT_OVERLAP:  # the overlap grows as t_c for both laws at a given speed
+        out["warnings"].append(
+            f"soft contacts: the fastest grain moved at {v_max:.3g} sqrt(g d); a grain that fast meeting another head "
+            f"on overlaps it by {overlap:.2g} d (contact.t_c = {scene.contact.t_c:g}), more than {SOFT_OVERLAP} d, so "
+            f"the fastest impacts are softened and can pass through the bed; lower contact.t_c to "
+            f"{scene.contact.t_c * SOFT_OVERLAP / overlap:.2g} or below (with time.dt: auto the step follows)")
+        warnings.warn(out["warnings"][-1], stacklevel=3)
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------- child side
@@ -245,7 +262,7 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
     work = engine.natoms() * (engine.step() - s0)
     return {"natoms": engine.natoms(), "step": engine.step(), "t": engine.step() * dt,
             "atom_steps_per_s": work / max(elapsed, 1e-9), "atom_steps_per_cpu_s": work / max(cpu, 1e-9),
-            "loop_cpu_seconds": cpu}
+            "loop_cpu_seconds": cpu, "v_max": math.sqrt(coupler.v2max)}
 
 
 def chunk_steps(scene: Scene) -> int:

@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from aeolian.scene import SOFT_OVERLAP
+
 CAPTIONS = {
     "fig1": "Transport-rate collapse of the DEM runs with Eq. M1 (solid) and without midair collisions (dashed).",
     "fig2": "Minimal model, static-bed splash: collapse on V = 13 u*^(2/3).",
@@ -119,6 +121,13 @@ def main(sm) -> None:
     if sm.input.dem:
         runs = pd.read_csv([f for f in sm.input.dem if f.endswith("runs.csv")][0])
         lines += [f"DEM runs: {len(runs)} (table `dem/runs.csv`)."]
+        if "head_on_overlap" in runs:  # the runs' summaries warned: contacts too soft for their fastest grains
+            soft = runs[runs["head_on_overlap"] > SOFT_OVERLAP]
+            if len(soft):
+                lines += ["", f"Soft contacts in {len(soft)} run(s): their fastest grains would overlap a grain met "
+                          f"head on by more than {SOFT_OVERLAP} d (lower contact.t_c for them): "
+                          + ", ".join(f"{r.run} (v_max {r.v_max:.3g}, {r.head_on_overlap:.2g} d at t_c = {r.t_c:g})"
+                                      for r in soft.itertuples()) + "."]
     else:
         lines += ["No DEM in this config (dem.enabled: false): Fig. 1, 3, 4 not drawn."]
     lines += [f"Minimal-model sweep: {len(pd.read_csv(sm.input.model))} rows (table `model/sweep.csv`).", ""]
