@@ -28,9 +28,12 @@ import yaml
 from aeolian import presets
 
 GRAIN_MASS = math.pi / 6.0  # mass of a grain of diameter 1 and density 1
-# Head-on overlap (in d) above which a run's summary warns that its contacts are too soft for its fastest grains (at
-# half a diameter a grain's centre reaches the other's surface; at ~1 d grains tunnel through the bed, presets.py)
-SOFT_OVERLAP = 0.5
+# Head-on overlap bound (in d, Scene.head_on_overlap at the run's fastest grain speed) above which a run's summary
+# warns that its contacts are too soft: at 1 d two grains meeting head on would pass through each other (grains
+# tunnel through the bed, presets.py). The bound is about twice the largest overlap in the one run measured (quick
+# sweep, s = 2e5: bound 1.45 d, contact dumps 0.77 d): the fastest grains fly high and hit the bed at a slant.
+# The advice brings the bound to SAFE_OVERLAP.
+SOFT_OVERLAP, SAFE_OVERLAP = 1.0, 0.5
 DRAG_PRESETS = {"duran": (24.0, 0.5, 2.0), "kamath": (32.0, 1.0, 1.5)}  # Eq. S1 [Re_c, C_d_inf, m]
 PACKING = 0.55  # volume fraction of the settled bed, used only to turn bed_depth into a grain count
 

@@ -47,12 +47,12 @@ def test_runs_started_together_share_one_bed(tmp_path):
 
 def test_soft_contacts_warn_with_a_contact_time_that_fixes_them():
     """The summary's soft-contact check: quiet below SOFT_OVERLAP; above it a warning naming the speed and the
-    overlap, whose suggested contact time gives SOFT_OVERLAP at that speed."""
+    overlap, whose suggested contact time gives SAFE_OVERLAP at that speed."""
     import re
     import warnings
 
     from aeolian.dem.runner import _contact_softness
-    from aeolian.scene import SOFT_OVERLAP
+    from aeolian.scene import SAFE_OVERLAP, SOFT_OVERLAP
 
     scene = resolve("smoke")
     slow = 0.5 * SOFT_OVERLAP / scene.head_on_overlap(1.0)  # the overlap is linear in the speed (Hooke)
@@ -61,9 +61,9 @@ def test_soft_contacts_warn_with_a_contact_time_that_fixes_them():
         quiet = _contact_softness(scene, slow)
     assert quiet["warnings"] == [] and quiet["head_on_overlap"] == pytest.approx(0.5 * SOFT_OVERLAP)
     with pytest.warns(UserWarning, match="soft contacts") as record:
-        loud = _contact_softness(scene, 91.0)
-    assert loud["head_on_overlap"] == pytest.approx(scene.head_on_overlap(91.0))
-    assert loud["head_on_overlap"] > SOFT_OVERLAP and "91" in loud["warnings"][0]
+        loud = _contact_softness(scene, 150.0)
+    assert loud["head_on_overlap"] == pytest.approx(scene.head_on_overlap(150.0))
+    assert loud["head_on_overlap"] > SOFT_OVERLAP and "150" in loud["warnings"][0]
     t_c = float(re.search(r"lower contact.t_c to ([0-9.e-]+)", str(record[0].message)).group(1))
     fixed = scene.with_overrides([f"contact.t_c={t_c}"])
-    assert fixed.head_on_overlap(91.0) == pytest.approx(SOFT_OVERLAP, rel=0.05)
+    assert fixed.head_on_overlap(150.0) == pytest.approx(SAFE_OVERLAP, rel=0.05)

@@ -42,7 +42,7 @@ import numpy as np
 from aeolian import decks
 from aeolian.coupling import BlowUp, Coupler
 from aeolian.dem.bed import prepare_bed
-from aeolian.scene import SOFT_OVERLAP, Scene
+from aeolian.scene import SAFE_OVERLAP, SOFT_OVERLAP, Scene
 from aeolian.stats import mean_error
 
 SERIES_COLUMNS = ("t", "step", "Q", "moving", "glued_fx", "drag_fx", "tau_f_surface", "z_b", "z_s", "u_top", "zmax",
@@ -173,15 +173,15 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
 
 def _contact_softness(scene: Scene, v_max: float) -> dict:
     """The fastest grain speed of the run, the head-on overlap at that speed (Scene.head_on_overlap) and, above
-    SOFT_OVERLAP, a warning (also on stderr) with the contact time that would bring it back."""
+    SOFT_OVERLAP, a warning (also on stderr) with the contact time that brings it to SAFE_OVERLAP."""
     overlap = scene.head_on_overlap(v_max) if math.isfinite(v_max) else float("nan")
     out = {"v_max": v_max, "head_on_overlap": overlap, "warnings": []}
     if overlap > SOFT_OVERLAP:  # the overlap grows as t_c for both laws at a given speed
         out["warnings"].append(
             f"soft contacts: the fastest grain moved at {v_max:.3g} sqrt(g d); a grain that fast meeting another head "
-            f"on overlaps it by {overlap:.2g} d (contact.t_c = {scene.contact.t_c:g}), more than {SOFT_OVERLAP} d, so "
-            f"the fastest impacts are softened and can pass through the bed; lower contact.t_c to "
-            f"{scene.contact.t_c * SOFT_OVERLAP / overlap:.2g} or below (with time.dt: auto the step follows)")
+            f"on would overlap it by {overlap:.2g} d (contact.t_c = {scene.contact.t_c:g}), more than {SOFT_OVERLAP} d: "
+            f"the fastest impacts can pass through the bed; lower contact.t_c to "
+            f"{scene.contact.t_c * SAFE_OVERLAP / overlap:.2g} or below (with time.dt: auto the step follows)")
         warnings.warn(out["warnings"][-1], stacklevel=3)
     return out
 

@@ -125,7 +125,7 @@ def main(sm) -> None:
             soft = runs[runs["head_on_overlap"] > SOFT_OVERLAP]
             if len(soft):
                 lines += ["", f"Soft contacts in {len(soft)} run(s): their fastest grains would overlap a grain met "
-                          f"head on by more than {SOFT_OVERLAP} d (lower contact.t_c for them): "
+                          f"head on by more than {SOFT_OVERLAP} d, i.e. pass through it (lower contact.t_c for them): "
                           + ", ".join(f"{r.run} (v_max {r.v_max:.3g}, {r.head_on_overlap:.2g} d at t_c = {r.t_c:g})"
                                       for r in soft.itertuples()) + "."]
     else:
