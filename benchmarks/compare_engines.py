@@ -1,13 +1,15 @@
 """LAMMPS against LIGGGHTS on the same physics: a seed ensemble of coupled smoke runs, or splashes on one shared bed.
 
     .venv/bin/python benchmarks/compare_engines.py ensemble --seeds 10007,10009,10037 [--set contact.friction=0]
+        [--shared-bed]
     .venv/bin/python benchmarks/compare_engines.py splash [--impacts 31] [--set contact.friction=0] [--pair granular]
 
 `ensemble`: for each seed (a prime above 10000) and engine, the smoke scene run for --duration time units (240),
 each seed its own bed and launch, two runs at a time; Q averaged over t >= --steady (120). Prints Q per run, each
 engine's mean +- (scatter / sqrt n), the difference in combined errors, Welch's t-test and the Mann-Whitney test.
-Twelve seeds per engine take about 10 min on two cores. `splash`: one bed made by LAMMPS for the smoke scene
-(Lx = 100) given to both engines, --impacts impacts of one grain at 15 sqrt(g d) and 15 degrees along it; prints
+With --shared-bed LIGGGHTS starts from LAMMPS' bed of each seed (the bed then cannot make the difference). Twelve
+seeds per engine take about 10 min on two cores. `splash`: one bed made by LAMMPS for the smoke scene (Lx = 100)
+given to both engines, --impacts impacts of one grain at 15 sqrt(g d) and 15 degrees along it; prints
 the impactor's mean rebound height and ejecta per engine and the paired differences (docs/dem.md, "LAMMPS against
 LIGGGHTS, contact by contact", has the measured tables).
 """
@@ -15,6 +17,7 @@ LIGGGHTS, contact by contact", has the measured tables).
 from __future__ import annotations
 
 import argparse
+import shutil
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -24,7 +27,7 @@ from scipy import stats
 
 from aeolian import decks
 from aeolian.dem import probes
-from aeolian.dem.bed import prepare_bed
+from aeolian.dem.bed import bed_dir, prepare_bed
 from aeolian.dem.runner import run
 from aeolian.engines import run_in_process
 from aeolian.scene import resolve
@@ -41,12 +44,29 @@ def _compare(name: str, a: np.ndarray, b: np.ndarray) -> None:
           f"{(ma - mb) / np.hypot(ea, eb):+.2f} combined errors; Welch p = {welch:.3g}, Mann-Whitney p = {mw:.3g}")
 
 
-def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: float, root: Path) -> None:
-    def one(engine, seed):
-        scene = resolve("smoke").with_overrides([f"time.duration={duration}", f"outputs.profiles.start={steady}",
-                                                 f"seed={seed}", *overrides])
-        return run(scene, engine, root / f"{engine}-{seed}", beds=root / "beds", progress=False)["Q_mean"]
+def _give_lammps_bed(scene, root: Path) -> None:
+    """Place LAMMPS' settled bed of `scene` where LIGGGHTS looks for its own (the same grains and positions; the
+    data file's header names LIGGGHTS' three atom types)."""
+    src = prepare_bed(scene, "lammps", root)
+    dst = bed_dir(scene, "liggghts", root)
+    dst.mkdir(parents=True, exist_ok=True)
+    text = (src / "bed.data").read_text().replace("\n2 atom types\n", "\n3 atom types\n")
+    (dst / "bed.data").write_text(text.replace("Atoms # sphere", "Atoms").replace("Velocities # sphere", "Velocities"))
+    shutil.copy(src / "bed.json", dst / "bed.json")
 
+
+def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: float, root: Path,
+             shared_bed: bool) -> None:
+    def scene_of(seed):
+        return resolve("smoke").with_overrides([f"time.duration={duration}", f"outputs.profiles.start={steady}",
+                                                f"seed={seed}", *overrides])
+
+    def one(engine, seed):
+        return run(scene_of(seed), engine, root / f"{engine}-{seed}", beds=root / "beds", progress=False)["Q_mean"]
+
+    if shared_bed:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            list(pool.map(lambda seed: _give_lammps_bed(scene_of(seed), root / "beds"), seeds))
     jobs = [(e, s) for s in seeds for e in decks.ENGINES]
     with ThreadPoolExecutor(max_workers=2) as pool:
         q = dict(zip(jobs, pool.map(lambda job: one(*job), jobs)))
@@ -77,6 +97,7 @@ def main() -> None:
     en.add_argument("--seeds", default="10007,10009,10037", help="comma-separated primes above 10000")
     en.add_argument("--duration", type=float, default=240.0)
     en.add_argument("--steady", type=float, default=120.0)
+    en.add_argument("--shared-bed", action="store_true", help="both engines start from LAMMPS' bed of each seed")
     sp = sub.add_parser("splash")
     sp.add_argument("--impacts", type=int, default=31)
     sp.add_argument("--pair", choices=("legacy", "granular"), default="legacy", help="LAMMPS pair style")
@@ -87,7 +108,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="aeolian-compare-") as tmp:
         root = Path(args.out or tmp)
         if args.what == "ensemble":
-            ensemble([int(s) for s in args.seeds.split(",")], args.set, args.duration, args.steady, root)
+            ensemble([int(s) for s in args.seeds.split(",")], args.set, args.duration, args.steady, root,
+                     args.shared_bed)
         else:
             splash(args.impacts, args.set, args.pair, root)
 
