@@ -7,8 +7,8 @@ after the launch; averages over t >= 120) for three seeds per engine, i.e. three
 runs at a time (each run is its own engine process). The first seed's run serves every single-run test of that
 engine. The smoke scene's contact law (friction 0.5, no tangential dashpot) is the same on both engines; with a
 tangential dashpot (contact.tangential_damping > 0) their Coulomb caps differ, and so does their Q. Three seeds
-resolve a ~30% difference; over 24 seeds per engine LIGGGHTS' Q is 11 +- 3% lower at the scene's numerics and the
-same at others (docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact"). The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
+resolve a ~30% difference; nine twelve-seed ensembles per engine put LIGGGHTS' Q 6.5 +- 1.5% lower (docs/dem.md,
+"LAMMPS against LIGGGHTS, contact by contact"). The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
 sublayer + log law, prescribed tau_g against solve_ivp) is tested in tests/test_wind.py; one grain in a prescribed
 wind in tests/test_coupling.py.
 """
