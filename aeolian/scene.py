@@ -28,6 +28,7 @@ import yaml
 from aeolian import presets
 
 GRAIN_MASS = math.pi / 6.0  # mass of a grain of diameter 1 and density 1
+R_EFF = 0.25  # effective radius r_i r_j / (r_i + r_j) of two mean grains, the radius the Hertz law is set for
 # Head-on overlap bound (in d, Scene.head_on_overlap at the run's fastest grain speed) above which a run's summary
 # warns that its contacts are too soft: at 1 d two grains meeting head on would pass through each other (grains
 # tunnel through the bed, presets.py). The bound is about twice the largest overlap in the one run measured (quick
@@ -223,10 +224,9 @@ class Scene:
             gamma_n = -2.0 * math.log(c.restitution) / c.t_c
             kn = m_eff * ((math.pi / c.t_c) ** 2 + gamma_n**2 / 4.0)
         else:
-            r_eff = 0.25
-            e_star = math.sqrt(m_eff**2 / (r_eff * 1.0)) * (2.87 / c.t_c) ** 2.5
+            e_star = math.sqrt(m_eff**2 / (R_EFF * 1.0)) * (2.87 / c.t_c) ** 2.5
             kn = 4.0 / 3.0 * e_star
-            gamma_n = hertz_damping(kn, m_eff, r_eff, c.restitution)
+            gamma_n = hertz_damping(kn, m_eff, R_EFF, c.restitution)
         return {"kn": kn, "kt": c.kt_over_kn * kn, "gamma_n": gamma_n, "gamma_t": c.tangential_damping * gamma_n,
                 "friction": c.friction, "m_eff": m_eff}
 
@@ -237,8 +237,8 @@ class Scene:
         c = self.contact_coefficients()
         if self.contact.law == "hooke":
             return speed * math.sqrt(c["m_eff"] / c["kn"])
-        e_star, r_eff = 0.75 * c["kn"], 0.25
-        return (15.0 * c["m_eff"] * speed**2 / (16.0 * e_star * math.sqrt(r_eff))) ** 0.4
+        e_star = 0.75 * c["kn"]  # k_n = (4/3) E*
+        return (15.0 * c["m_eff"] * speed**2 / (16.0 * e_star * math.sqrt(R_EFF))) ** 0.4
 
     # ---------------------------------------------------------------- (de)serialisation
     def to_dict(self) -> dict:

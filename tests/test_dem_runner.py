@@ -1,11 +1,15 @@
 """Run-summary statistics: the standard error of a correlated series against an AR(1) process of known
 autocorrelation time; the soft-contact check of the summary."""
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from aeolian.scene import resolve
+from aeolian.dem.runner import _contact_softness
+from aeolian.scene import SAFE_OVERLAP, SOFT_OVERLAP, resolve
 from aeolian.stats import mean_error
 
 
@@ -48,12 +52,6 @@ def test_runs_started_together_share_one_bed(tmp_path):
 def test_soft_contacts_warn_with_a_contact_time_that_fixes_them():
     """The summary's soft-contact check: quiet below SOFT_OVERLAP; above it a warning naming the speed and the
     overlap, whose suggested contact time gives SAFE_OVERLAP at that speed."""
-    import re
-    import warnings
-
-    from aeolian.dem.runner import _contact_softness
-    from aeolian.scene import SAFE_OVERLAP, SOFT_OVERLAP
-
     scene = resolve("smoke")
     slow = 0.5 * SOFT_OVERLAP / scene.head_on_overlap(1.0)  # the overlap is linear in the speed (Hooke)
     with warnings.catch_warnings():

@@ -157,7 +157,7 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
         "t_end": result["t"], "steady_from": t_start, "Q_mean": q_mean, "Q_err": q_err, "Q_tau": q_tau,
         "glued_fx_mean": g_mean, "drag_fx_mean": d_mean, "tau": scene.fluid.tau,
         "moving_mean": float(steady.moving.mean()) if len(steady) else float("nan"),
-        **_contact_softness(scene, result.get("v_max", float("nan"))),
+        **_contact_softness(scene, result["v_max"]),
         "wall_seconds_last_start": wall, "atom_steps_per_second_last_start": result["atom_steps_per_s"],
         "paths": {"bed": str(bed), "series": str(out / "series.csv"), "scene": str(out / "scene.yaml"),
                   "profiles": str(out / "profiles.csv") if (out / "profiles.csv").exists() else None,
@@ -174,7 +174,7 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
 def _contact_softness(scene: Scene, v_max: float) -> dict:
     """The fastest grain speed of the run, the head-on overlap at that speed (Scene.head_on_overlap) and, above
     SOFT_OVERLAP, a warning (also on stderr) with the contact time that brings it to SAFE_OVERLAP."""
-    overlap = scene.head_on_overlap(v_max) if math.isfinite(v_max) else float("nan")
+    overlap = scene.head_on_overlap(v_max)
     out = {"v_max": v_max, "head_on_overlap": overlap, "warnings": []}
     if overlap > SOFT_OVERLAP:  # the overlap grows as t_c for both laws at a given speed
         out["warnings"].append(
