@@ -50,7 +50,11 @@ def _pairs(grain: float, wall: float) -> str:
     return " ".join(rows)
 
 
-LAMMPS_PAIRS = ("legacy", "granular")  # gran/<law>/history (default, measured faster) | pair granular, same law
+LAMMPS_PAIRS = ("granular", "legacy")  # pair granular | gran/<law>/history (1.5x faster): one law, two levers
+# Transport decks take pair granular: r - delta/2 in the torque, LIGGGHTS' lever, and LIGGGHTS' Q within 2 +- 3% over
+# 36 seeds; the legacy style (r) gives a Q 9.5 +- 3% higher (docs/dem.md, "LAMMPS against LIGGGHTS"). Beds settle
+# at rest, where overlaps are ~1e-3 d and the lever does not matter: they keep the faster legacy style.
+TRANSPORT_PAIR = "granular"
 
 
 def _base_context(scene: Scene, engine: str, lammps_pair: str = "legacy") -> dict:
@@ -173,9 +177,9 @@ def launch_selection(scene: Scene, ids: np.ndarray, z: np.ndarray, types: np.nda
 
 def render_transport(scene: Scene, engine: str, *, bed_data: str | None = None, restart: str | None = None,
                      outdir: str | Path = ".", launch_ids=None, with_dumps: bool = True,
-                     lammps_pair: str = "legacy") -> str:
+                     lammps_pair: str = TRANSPORT_PAIR) -> str:
     """The transport deck, from the bed data file or from a restart (then no initial condition is applied).
-    `lammps_pair`: LAMMPS contact style, 'legacy' gran/<law>/history or 'granular' (same law; benchmarks)."""
+    `lammps_pair`: LAMMPS contact style, 'granular' (pair granular, the default) or 'legacy' gran/<law>/history."""
     if (bed_data is None) == (restart is None):
         raise ValueError("give exactly one of bed_data (a fresh start) or restart (a resumed run)")
     ctx = _base_context(scene, engine, lammps_pair)

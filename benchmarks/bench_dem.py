@@ -1,5 +1,6 @@
 """Coupled DEM throughput: the wind-coupling loop against the bare engine on the same scene, LAMMPS against LIGGGHTS,
-LAMMPS `pair granular` against the legacy `gran/hooke/history`, at about 1,000 and 4,000 grains.
+LAMMPS `pair granular` (the transport decks' form) against the legacy `gran/hooke/history`, at about 1,000 and 4,000
+grains.
 
 Scene: the packaged smoke scene (quasi-2D, s = 2000, tau = 0.05, launch start) with domain.Lx scaled to the grain
 count (bed_depth 10: ~10.4 grains per unit length). A coupled warm-up run writes a restart at t = --warmup (grains in
@@ -69,7 +70,7 @@ def _bare(engine, scene_dict: dict, restart: str, nsteps: int, lammps_pair: str,
             "natoms": engine.natoms()}
 
 
-def _coupled(engine, scene_dict: dict, restart_dir: str, bed_data: str) -> dict:
+def _coupled(engine, scene_dict: dict, restart_dir: str, bed_data: str, lammps_pair: str) -> dict:
     """The runner's loop resumed from the restart; also the CPU shares of the coupling in it: the Coupler call
     (drag, binning, wind solves) and all Python work per call (the engine's own callback entry around it:
     the ctypes side of fix external, aeolian.engines.external)."""
@@ -101,7 +102,7 @@ def _coupled(engine, scene_dict: dict, restart_dir: str, bed_data: str) -> dict:
     ExternalForce._entry = timer(ExternalForce._entry, "python")  # before the run binds it to its C entry point
     with tempfile.TemporaryDirectory() as out:
         shutil.copytree(restart_dir, Path(out) / "restart")
-        r = _transport(engine, scene_dict, out, bed_data)
+        r = _transport(engine, scene_dict, out, bed_data, (), lammps_pair)
     cpu = max(r["loop_cpu_seconds"], 1e-9)
     return {"rate": r["atom_steps_per_s"], "cpu_rate": r["atom_steps_per_cpu_s"], "natoms": r["natoms"],
             "callback_share": spent["callback"] / cpu, "python_share": spent["python"] / cpu,
@@ -121,8 +122,9 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
         # in-situ profiles from the start of the measurement, at the scene's interval (0.15 = 100 steps)
         cont = sc.with_overrides({"time.duration": step0 * sc.dt + duration, "outputs.restart_every": 1e6,
                                   "outputs.profiles.start": 0.0})
-        configs = [("bare", "legacy"), ("bare-skin", OLD_SKIN)] + [("coupled", e) for e in everies] + \
-            ([("bare", "granular")] if engine == "lammps" else [])
+        pair, other = decks.TRANSPORT_PAIR, "legacy" if decks.TRANSPORT_PAIR == "granular" else "granular"
+        configs = [("bare", pair), ("bare-skin", OLD_SKIN)] + [("coupled", e) for e in everies] + \
+            ([("bare", other)] if engine == "lammps" else [])
         best: dict = {}
         share: dict = {}
         for _ in range(repeat):
@@ -130,26 +132,27 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
                 if kind == "bare":
                     r = run_in_process(engine, _bare, sc.to_dict(), restart, nsteps, opt, timeout=1800)
                 elif kind == "bare-skin":
-                    r = run_in_process(engine, _bare, sc.to_dict(), restart, nsteps, "legacy", opt, timeout=1800)
+                    r = run_in_process(engine, _bare, sc.to_dict(), restart, nsteps, pair, opt, timeout=1800)
                 else:
                     every = cont.with_overrides({"coupling.every": opt, "coupling.wind_every": max(100, opt)})
-                    r = run_in_process(engine, _coupled, every.to_dict(), str(rdir), bed_data, timeout=1800)
+                    r = run_in_process(engine, _coupled, every.to_dict(), str(rdir), bed_data, pair, timeout=1800)
                 if r[RATE] > best.get((kind, opt), 0.0):
                     best[(kind, opt)] = r[RATE]
                     share[(kind, opt)] = (r.get("callback_share", float("nan")), r.get("python_share", float("nan")),
                                           r.get("profile_share", float("nan")), r.get("profile_frames", 0))
                 natoms = r["natoms"]
-        style = {"lammps": "gran/hooke/history", "liggghts": "gran model hooke/stiffness"}[engine]
+        names = {"granular": "pair granular", "legacy": "gran/hooke/history"}
+        style = {"lammps": names[pair], "liggghts": "gran model hooke/stiffness"}[engine]
         for e in everies:
             rows.append({"grains": natoms, "engine": engine, "style": style, "every": e,
-                         "bare": best[("bare", "legacy")], "coupled": best[("coupled", e)],
+                         "bare": best[("bare", pair)], "coupled": best[("coupled", e)],
                          "share": share[("coupled", e)][0], "python": share[("coupled", e)][1],
                          "profiles": share[("coupled", e)][2], "profile_frames": share[("coupled", e)][3]})
         rows.append({"grains": natoms, "engine": engine, "style": f"{style.split()[-1]}, skin {OLD_SKIN:g}", "every": 0,
                      "bare": best[("bare-skin", OLD_SKIN)], "coupled": float("nan"), "share": float("nan")})
         if engine == "lammps":
-            rows.append({"grains": natoms, "engine": engine, "style": "granular (pair granular)", "every": 0,
-                         "bare": best[("bare", "granular")], "coupled": float("nan"), "share": float("nan")})
+            rows.append({"grains": natoms, "engine": engine, "style": names[other], "every": 0,
+                         "bare": best[("bare", other)], "coupled": float("nan"), "share": float("nan")})
     return rows
 
 
@@ -197,12 +200,13 @@ def main() -> None:
     print("\nratios side by side (same grains, same run):")
     for n in sorted({r["grains"] for r in rows}):
         by = {(r["engine"], r["style"]): r for r in rows if r["grains"] == n and r["every"] in (0, everies[0])}
-        lmp, lig = by[("lammps", "gran/hooke/history")], by[("liggghts", "gran model hooke/stiffness")]
-        gra = by[("lammps", "granular (pair granular)")]
-        print(f"{n:7d} grains: LIGGGHTS/LAMMPS bare {lig['bare'] / lmp['bare']:.3f}, coupled "
-              f"{lig['coupled'] / lmp['coupled']:.3f}; pair granular/legacy (LAMMPS bare) {gra['bare'] / lmp['bare']:.3f}; "
-              f"skin {decks.NEIGHBOR_SKIN:g}/{OLD_SKIN:g} (bare) LAMMPS "
-              f"{lmp['bare'] / by[('lammps', f'gran/hooke/history, skin {OLD_SKIN:g}')]['bare']:.3f}, LIGGGHTS "
+        gra, leg = by[("lammps", "pair granular")], by[("lammps", "gran/hooke/history")]
+        lmp, lig = (gra, leg)[decks.TRANSPORT_PAIR != "granular"], by[("liggghts", "gran model hooke/stiffness")]
+        lmp_skin = by[("lammps", f"{lmp['style'].split()[-1]}, skin {OLD_SKIN:g}")]
+        print(f"{n:7d} grains: LIGGGHTS/LAMMPS ({lmp['style']}) bare {lig['bare'] / lmp['bare']:.3f}, coupled "
+              f"{lig['coupled'] / lmp['coupled']:.3f}; pair granular/legacy (LAMMPS bare) "
+              f"{gra['bare'] / leg['bare']:.3f}; skin {decks.NEIGHBOR_SKIN:g}/{OLD_SKIN:g} (bare) LAMMPS "
+              f"{lmp['bare'] / lmp_skin['bare']:.3f}, LIGGGHTS "
               f"{lig['bare'] / by[('liggghts', f'hooke/stiffness, skin {OLD_SKIN:g}')]['bare']:.3f}")
 
 

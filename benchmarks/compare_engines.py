@@ -1,17 +1,18 @@
 """LAMMPS against LIGGGHTS on the same physics: a seed ensemble of coupled smoke runs, or splashes on one shared bed.
 
     .venv/bin/python benchmarks/compare_engines.py ensemble --seeds 10007,10009,10037 [--set contact.friction=0]
-        [--shared-bed]
-    .venv/bin/python benchmarks/compare_engines.py splash [--impacts 31] [--set contact.friction=0] [--pair granular]
+        [--shared-bed] [--pair legacy]
+    .venv/bin/python benchmarks/compare_engines.py splash [--impacts 31] [--set contact.friction=0] [--pair legacy]
 
 `ensemble`: for each seed (a prime above 10000) and engine, the smoke scene run for --duration time units (240),
 each seed its own bed and launch, two runs at a time; Q averaged over t >= --steady (120). Prints Q per run, each
 engine's mean +- (scatter / sqrt n), the difference in combined errors, Welch's t-test and the Mann-Whitney test.
 With --shared-bed LIGGGHTS starts from LAMMPS' bed of each seed (the bed then cannot make the difference). Twelve
-seeds per engine take about 10 min on two cores. `splash`: one bed made by LAMMPS for the smoke scene (Lx = 100)
-given to both engines, --impacts impacts of one grain at 15 sqrt(g d) and 15 degrees along it; prints
-the impactor's mean rebound height and ejecta per engine and the paired differences (docs/dem.md, "LAMMPS against
-LIGGGHTS, contact by contact", has the measured tables).
+seeds per engine take about 10 min on two cores (LAMMPS on pair granular, the transport decks' form; --pair
+legacy runs its faster form, whose contact lever gives a 9.5% higher Q). `splash`: one bed made by LAMMPS for
+the smoke scene (Lx = 100) given to both engines, --impacts impacts of one grain at 15 sqrt(g d) and 15 degrees
+along it; prints the impactor's mean rebound height and ejecta per engine and the paired differences
+(docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact", has the measured tables).
 """
 
 from __future__ import annotations
@@ -56,13 +57,14 @@ def _give_lammps_bed(scene, root: Path) -> None:
 
 
 def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: float, root: Path,
-             shared_bed: bool) -> None:
+             shared_bed: bool, pair: str = decks.TRANSPORT_PAIR) -> None:
     def scene_of(seed):
         return resolve("smoke").with_overrides([f"time.duration={duration}", f"outputs.profiles.start={steady}",
                                                 f"seed={seed}", *overrides])
 
     def one(engine, seed):
-        return run(scene_of(seed), engine, root / f"{engine}-{seed}", beds=root / "beds", progress=False)["Q_mean"]
+        return run(scene_of(seed), engine, root / f"{engine}-{seed}", beds=root / "beds", progress=False,
+                   lammps_pair=pair)["Q_mean"]
 
     if shared_bed:
         with ThreadPoolExecutor(max_workers=2) as pool:
@@ -100,8 +102,9 @@ def main() -> None:
     en.add_argument("--shared-bed", action="store_true", help="both engines start from LAMMPS' bed of each seed")
     sp = sub.add_parser("splash")
     sp.add_argument("--impacts", type=int, default=31)
-    sp.add_argument("--pair", choices=("legacy", "granular"), default="legacy", help="LAMMPS pair style")
     for p in (en, sp):
+        p.add_argument("--pair", choices=decks.LAMMPS_PAIRS, default=decks.TRANSPORT_PAIR,
+                       help=f"LAMMPS pair style (default {decks.TRANSPORT_PAIR}, the transport decks')")
         p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene override (repeatable)")
         p.add_argument("--out", default=None, help="keep the runs here (default: a temporary directory)")
     args = ap.parse_args()
@@ -109,7 +112,7 @@ def main() -> None:
         root = Path(args.out or tmp)
         if args.what == "ensemble":
             ensemble([int(s) for s in args.seeds.split(",")], args.set, args.duration, args.steady, root,
-                     args.shared_bed)
+                     args.shared_bed, args.pair)
         else:
             splash(args.impacts, args.set, args.pair, root)
 

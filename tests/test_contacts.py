@@ -24,10 +24,10 @@ CASES = {
 }
 
 
-def impact(engine, atoms: list, overrides: tuple = (), t_end: float = 0.1) -> tuple[list, list]:
+def impact(engine, atoms: list, overrides: tuple = (), t_end: float = 0.1, lammps_pair: str = decks.TRANSPORT_PAIR):
     """probes.impact on the smoke scene 20 long, with scene `overrides`."""
     sc = resolve("smoke").with_overrides({"domain.Lx": 20.0}).with_overrides(list(overrides))
-    return probes.impact(engine, sc, atoms, t_end)
+    return probes.impact(engine, sc, atoms, t_end, lammps_pair)
 
 
 def _cross_y(a, f) -> float:
@@ -47,7 +47,9 @@ def direct_impact(atoms: list, cap: str = "total", overrides: tuple = (), t_end:
     F_t = -(kt xi + m_eff gamma_t v_t), xi = int v_t dt over the contact projected on the tangent plane, capped at
     mu |F_n| with xi rescaled. `cap` 'total' caps spring + dashpot (LAMMPS), 'spring' caps the spring and drops the
     dashpot when sliding (LIGGGHTS); with gamma_t = 0 they coincide. `arm`: the lever of the contact point, each
-    grain's radius r along n (LAMMPS) or r - delta/2, the middle of the overlap (LIGGGHTS).
+    grain's radius r along n (LAMMPS' legacy pair style) or r - delta/2, the middle of the overlap (LIGGGHTS);
+    'torque': r in the contact-point velocity and r - delta/2 in the torque between grains, r on the wall (LAMMPS'
+    pair granular, the transport decks' LAMMPS form).
     m_eff = m_i m_j / (m_i + m_j) (both engines use the glued grain's mass), m_i on the wall. Returns (v_x, v_z,
     omega_y) of the highest-id grain after `t_end`."""
     c = decks._base_context(resolve("smoke").with_overrides(list(overrides)), "lammps")["c"]
@@ -107,6 +109,8 @@ def direct_impact(atoms: list, cap: str = "total", overrides: tuple = (), t_end:
                 cut = 0.5 * delta if arm == "overlap" else 0.0
                 a_i, a_j = -(rad[i] - cut) * n, (rad[j] - cut) * n
                 v = vel[i] + _spin_velocity(spin[i], a_i) - vel[j] - _spin_velocity(spin[j], a_j)
+                if arm == "torque":  # the velocity took the radius; the torque takes the middle of the overlap
+                    a_i, a_j = -(rad[i] - 0.5 * delta) * n, (rad[j] - 0.5 * delta) * n
                 m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
                 fn = kn * delta - m_eff * gn * (n @ v)
                 ft = tangential((i, j), n, v - n * (n @ v), fn, m_eff)
@@ -121,8 +125,9 @@ def direct_impact(atoms: list, cap: str = "total", overrides: tuple = (), t_end:
     return vel[last, 0], vel[last, 1], spin[last]
 
 
-# each engine's form of the law: its Coulomb cap (the same without a tangential dashpot) and its contact-point lever
-FORM = {"lammps": {"cap": "total", "arm": "radius"}, "liggghts": {"cap": "spring", "arm": "overlap"}}
+# each engine's form of the law in the transport decks: its Coulomb cap (the same without a tangential dashpot) and
+# its contact-point lever (LAMMPS: pair granular)
+FORM = {"lammps": {"cap": "total", "arm": "torque"}, "liggghts": {"cap": "spring", "arm": "overlap"}}
 
 
 @pytest.mark.parametrize("engine", decks.ENGINES)
@@ -135,6 +140,23 @@ def test_impacts_follow_the_contact_law(engine, case):
     v, w = run_in_process(engine, impact, CASES[case], (FINE,), timeout=300)
     vx, vz, wy = direct_impact(CASES[case], dt=1e-5, **FORM[engine])
     print(f"{case} {engine}: v_x {v[0]:.4f} v_z {v[2]:.4f} omega_y {w[1]:.4f}; direct {vx:.4f} {vz:.4f} {wy:.4f}")
+    speed = math.hypot(*CASES[case][-1][5:])
+    assert abs(v[2] - vz) < 1e-3 * speed
+    assert abs(v[0] - vx) < 2e-3 * speed
+    assert w[1] == pytest.approx(wy, rel=4e-3)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_legacy_pair_takes_the_radius_as_lever(case):
+    """LAMMPS' legacy gran/hooke/history, the decks' faster LAMMPS form (`--lammps-pair legacy`): the same law with
+    each grain's radius as the lever in both the contact-point velocity and the torque, against the direct
+    integration of that form, within the tolerances of the transport forms (measured: glued spin 4.2306 against
+    4.2191; pair granular's lever gives 4.1814 there)."""
+    v, w = run_in_process("lammps", impact, CASES[case], (FINE,), 0.1, "legacy", timeout=300)
+    vx, vz, wy = direct_impact(CASES[case], dt=1e-5, cap="total", arm="radius")
+    ox, oz, owy = direct_impact(CASES[case], dt=1e-5, cap="total", arm="torque")
+    print(f"{case} legacy pair: v_x {v[0]:.4f} v_z {v[2]:.4f} omega_y {w[1]:.4f}; direct {vx:.4f} {vz:.4f} "
+          f"{wy:.4f}; with pair granular's lever {ox:.4f} {oz:.4f} {owy:.4f}")
     speed = math.hypot(*CASES[case][-1][5:])
     assert abs(v[2] - vz) < 1e-3 * speed
     assert abs(v[0] - vx) < 2e-3 * speed
@@ -217,14 +239,15 @@ def test_head_on_restitution_is_the_scenes(engine, law):
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_hertz_impacts_agree_between_engines(case):
-    """The Hertz law (no direct integration here): LAMMPS, with its floor in the granular syntax (hertz, mindlin,
-    viscoelastic), against LIGGGHTS' hertz/stiffness, within 0.5% of the grain's speed and 1% in the spin (the
-    levers; measured 0.1% and 0.9%). The legacy `wall/gran hertz/history` floor had given v_x 0.9588 and spin 2.71
-    against LIGGGHTS' 0.6873 and 4.03."""
+    """The Hertz law (no direct integration here): LAMMPS on pair granular (hertz, mindlin, viscoelastic; its floor
+    in the same syntax) against LIGGGHTS' hertz/stiffness, within 0.5% of the grain's speed and 1.5% in the spin
+    (the velocity's lever still differs, r against r - delta/2; measured 0.1% and 0.7% on the wall, 0.08% onto the
+    glued grain, 1.0% between two mobile grains; the legacy pair: 0.9% and 0.2% on the last two). The legacy
+    `wall/gran hertz/history` floor had given v_x 0.9588 and spin 2.71 against LIGGGHTS' 0.6873 and 4.03."""
     hertz = ("contact.law=hertz", FINE)
     (va, wa), (vb, wb) = (run_in_process(e, impact, CASES[case], hertz, timeout=300) for e in decks.ENGINES)
     print(f"hertz {case}: LAMMPS v {np.round(va, 4)} omega_y {wa[1]:.4f}; LIGGGHTS v {np.round(vb, 4)} "
           f"omega_y {wb[1]:.4f}")
     speed = math.hypot(*CASES[case][-1][5:])
     assert abs(va[2] - vb[2]) < 5e-3 * speed and abs(va[0] - vb[0]) < 5e-3 * speed
-    assert wa[1] == pytest.approx(wb[1], rel=0.01)
+    assert wa[1] == pytest.approx(wb[1], rel=0.015)

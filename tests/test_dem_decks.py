@@ -29,8 +29,8 @@ def test_glued_layer_is_in_no_moving_group(engine, pair):
 def test_both_engines_get_the_same_contact_law():
     sc = resolve("smoke")
     c = sc.contact_coefficients()
-    lmp = decks.render_transport(sc, "lammps", bed_data="b")
-    gra = decks.render_transport(sc, "lammps", bed_data="b", lammps_pair="granular")
+    lmp = decks.render_transport(sc, "lammps", bed_data="b", lammps_pair="legacy")
+    gra = decks.render_transport(sc, "lammps", bed_data="b")  # pair granular, the transport decks' default
     lig = decks.render_transport(sc, "liggghts", bed_data="b")
     fmt = lambda v: f"{v:.10g}"  # noqa: E731
     assert f"gran/hooke/history {fmt(c['kn'])} {fmt(c['kt'])} {fmt(c['gamma_n'])} {fmt(c['gamma_t'])} 0.5 1" in lmp

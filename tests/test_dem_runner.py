@@ -65,3 +65,46 @@ def test_soft_contacts_warn_with_a_contact_time_that_fixes_them():
     t_c = float(re.search(r"lower contact.t_c to ([0-9.e-]+)", str(record[0].message)).group(1))
     fixed = scene.with_overrides([f"contact.t_c={t_c}"])
     assert fixed.head_on_overlap(150.0) == pytest.approx(SAFE_OVERLAP, rel=0.05)
+
+
+def test_restarts_leave_the_lammps_trajectory_untouched(tmp_path):
+    """The engine writes its restarts inside the run (output `restart N`): a LAMMPS run writing one every chunk gives
+    the series of a run writing none, to round-off. (A `write_restart` between chunks made the next chunk `pre yes`,
+    and that setup moved Q here by 1.4e-3 within three time units. LIGGGHTS' own restart output still moves its run:
+    docs/dem.md.) The last two restart/state pairs are kept, and no restart without a state."""
+    import pandas as pd
+
+    from aeolian.dem.runner import chunk_steps, run
+
+    base = resolve("smoke").with_overrides({"domain.Lx": 20.0, "domain.bed_depth": 4.0, "time.duration": 3.0,
+                                            "outputs.profiles.start": 1.0, "initial.launch_fraction": 0.2})
+    series = {}
+    for every in (0.5, 1000.0):
+        out = tmp_path / f"every-{every}"
+        run(base.with_overrides({"outputs.restart_every": every}), "lammps", out, beds=tmp_path / "beds",
+            progress=False)
+        series[every] = pd.read_csv(out / "series.csv")
+    assert series[0.5].Q.iloc[-1] > 0
+    # round-off only (the engine reneighbours at a restart step: 1e-10 in glued_fx); the setups moved Q by 1e-3
+    pd.testing.assert_frame_equal(series[0.5], series[1000.0], check_exact=False, rtol=1e-6, atol=1e-8)
+    chunk = chunk_steps(base)
+    total = round(3.0 / base.dt)
+    last = [s for s in range(chunk, total, chunk)][-2:]  # a restart at every chunk end before the last step
+    assert sorted(p.name for p in (tmp_path / "every-0.5" / "restart").iterdir()) == sorted(
+        [f"restart.{s}" for s in last] + [f"state.{s}.npz" for s in last])
+    assert not any((tmp_path / "every-1000.0" / "restart").iterdir())
+
+
+def test_a_run_directory_keeps_its_lammps_pair_form(tmp_path):
+    """A LAMMPS run on pair granular is not resumed as a legacy one (the two forms differ in the contact lever and
+    give different Q, docs/dem.md); an unknown form is refused before anything is written."""
+    from aeolian.dem.runner import _check_same_scene, run
+
+    scene = resolve("smoke")
+    with pytest.raises(ValueError, match="lammps_pair 'hertz'.*granular"):
+        run(scene, "lammps", tmp_path / "bad", lammps_pair="hertz")
+    assert not (tmp_path / "bad").exists()
+    _check_same_scene(scene, "lammps", tmp_path, "granular")
+    _check_same_scene(scene, "lammps", tmp_path, "granular")  # the same run again: accepted
+    with pytest.raises(ValueError, match="LAMMPS pair form .*granular"):
+        _check_same_scene(scene, "lammps", tmp_path, "legacy")

@@ -4,7 +4,7 @@
     aeolian dem scene --from NAME_OR_FILE [--set key=value ...] [--out scene.yaml]
     aeolian dem bed SCENE --engine lammps|liggghts --out BEDS_DIR
     aeolian dem deck SCENE --engine E --out DIR      render the bed and transport decks (to run by hand)
-    aeolian dem run SCENE --engine E --out RUN_DIR [--beds BEDS_DIR]
+    aeolian dem run SCENE --engine E --out RUN_DIR [--beds BEDS_DIR] [--lammps-pair granular|legacy]
 """
 
 from __future__ import annotations
@@ -45,6 +45,11 @@ def register(subparsers) -> None:
                                                      "run": "run directory (resumed if it holds a partial run)"}[name])
         q.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                        help="override a dotted scene key (repeatable)")
+        if name in ("deck", "run"):
+            q.add_argument("--lammps-pair", choices=("granular", "legacy"), default="granular",
+                           help="LAMMPS contact style: pair granular (default; LIGGGHTS' contact lever r - delta/2 in "
+                                "the torque, and LIGGGHTS' Q) or legacy gran/<law>/history (1.5x faster; lever r, "
+                                "Q 9.5%% higher; docs/dem.md)")
         if name == "run":
             q.add_argument("--beds", help="directory of prepared beds (default: <out>/../beds)")
             q.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -100,7 +105,8 @@ def _deck(args) -> int:
     ext = decks.SUFFIX[args.engine]
     (out / "lattice.data").write_text(decks.lattice_data(sc, decks.ntypes(args.engine)))
     (out / f"bed.{ext}").write_text(decks.render_bed(sc, args.engine, "lattice.data", "bed.data"))
-    (out / f"transport.{ext}").write_text(decks.render_transport(sc, args.engine, bed_data="bed.data", outdir=".")
+    (out / f"transport.{ext}").write_text(decks.render_transport(sc, args.engine, bed_data="bed.data", outdir=".",
+                                                                 lammps_pair=args.lammps_pair)
                                           + f"\nrun             {int(round(sc.time.duration / sc.dt))}\n")
     print(f"wrote {out}/bed.{ext} and {out}/transport.{ext}; run `bed.{ext}` first (it writes bed.data)")
     return 0
@@ -113,7 +119,7 @@ def _run(args) -> int:
     try:
         summary = run(_load(args), args.engine, args.out, beds=args.beds, progress=not args.no_progress,
                       engine_options={"omp_threads": args.omp} if args.omp and args.engine == "lammps" else None,
-                      engine_commands=args.engine_commands)
+                      engine_commands=args.engine_commands, lammps_pair=args.lammps_pair)
     except BlowUp as exc:  # the message names the cause and the fix; FAILED holds it too, no summary is written
         print(f"aeolian dem run: {exc}\n(run directory {args.out}: see FAILED; no summary.json was written)",
               file=sys.stderr)

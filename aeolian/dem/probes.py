@@ -18,7 +18,7 @@ from aeolian import decks
 from aeolian.scene import Scene
 
 
-def load(engine, scene: Scene, atoms: list, directory: str, lammps_pair: str = "legacy") -> None:
+def load(engine, scene: Scene, atoms: list, directory: str, lammps_pair: str = decks.TRANSPORT_PAIR) -> None:
     """Write `atoms` as a data file in `directory` and run `scene`'s transport deck on it (no wind; `lammps_pair`
     as in :func:`aeolian.decks.render_transport`)."""
     data = Path(directory) / "atoms.data"
@@ -31,11 +31,12 @@ def load(engine, scene: Scene, atoms: list, directory: str, lammps_pair: str = "
                                            with_dumps=False, lammps_pair=lammps_pair).splitlines())
 
 
-def impact(engine, scene: Scene, atoms: list, t_end: float = 0.1) -> tuple[list, list]:
+def impact(engine, scene: Scene, atoms: list, t_end: float = 0.1,
+           lammps_pair: str = decks.TRANSPORT_PAIR) -> tuple[list, list]:
     """`atoms` [(id, type, diameter, x, z, v_x, v_z)] without gravity for `t_end` time units: velocity and spin of
     the highest-id grain after it."""
     with tempfile.TemporaryDirectory() as d:
-        load(engine, scene, atoms, d)
+        load(engine, scene, atoms, d, lammps_pair)
         engine.command("fix antigravity mobile gravity 1.0 vector 0 0 1")  # cancels the deck's gravity
         for i, _, _, _, _, vx, vz in atoms:
             engine.commands([f"group g{i} id {i}", f"velocity g{i} set {vx} 0 {vz} units box"])
@@ -45,7 +46,7 @@ def impact(engine, scene: Scene, atoms: list, t_end: float = 0.1) -> tuple[list,
 
 
 def splash(engine, scene: Scene, bed: list, x0: float, speed: float = 15.0, angle: float = 15.0,
-           t_end: float = 2.0, lammps_pair: str = "legacy") -> tuple[float, int]:
+           t_end: float = 2.0, lammps_pair: str = decks.TRANSPORT_PAIR) -> tuple[float, int]:
     """One grain shot into the settled `bed` [(id, type, diameter, x, z)] at x0, `speed` sqrt(g d) and `angle`
     degrees below the horizontal, with gravity: the impactor's highest point above the bed top afterwards, and how
     many bed grains rise by more than 1 d above it (sampled every 0.05 time units)."""

@@ -8,7 +8,8 @@ A run directory holds (complete only when ``DONE`` exists; ``summary.json`` and 
     profiles.csv             in-situ height profiles (aeolian.profiles columns), if outputs.profiles.every > 0
     dumps/atoms.<step>.dump  per-atom dumps (id type radius x y z vx vy vz), if outputs.atoms.every > 0
     dumps/contacts.<step>.local  per-contact dumps, if outputs.contacts.every > 0
-    restart/                 engine restart + coupling state, every outputs.restart_every (the last two kept)
+    restart/                 engine restart + coupling state, every outputs.restart_every (the last two kept;
+                             the engine writes them inside the run, so they leave the run as it was)
     engine.log, progress.json, FAILED (only after a failure: the cause and the fix)
     summary.json, DONE
 
@@ -52,8 +53,12 @@ SERIES_COLUMNS = ("t", "step", "Q", "moving", "glued_fx", "drag_fx", "tau_f_surf
 # ---------------------------------------------------------------------------------------------------- parent side
 def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None = None, progress: bool = True,
         timeout: float | None = None, engine_options: dict | None = None,
-        engine_commands: list[str] | None = None) -> dict:
+        engine_commands: list[str] | None = None, lammps_pair: str = decks.TRANSPORT_PAIR) -> dict:
     """Run (or resume, or return the summary of a finished) coupled transport run of `scene` on `engine` in `out`.
+
+    `lammps_pair` (LAMMPS only): 'granular' (pair granular, the default: LIGGGHTS' contact lever r - delta/2 in the
+    torque, and LIGGGHTS' Q), or 'legacy' gran/<law>/history (1.5x faster, the lever r: Q 9.5% higher; docs/dem.md,
+    "LAMMPS against LIGGGHTS").
 
     `engine_commands`: engine input lines issued after the transport deck at every start, NOT validated against the
     scene (expert diagnostics, e.g. an extra compute); they are written into the deck file of the start."""
@@ -61,9 +66,12 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
 
     if engine not in decks.ENGINES:
         raise ValueError(f"engine {engine!r} is not known; use one of {list(decks.ENGINES)}")
+    if lammps_pair not in decks.LAMMPS_PAIRS:
+        raise ValueError(f"lammps_pair {lammps_pair!r}: use one of {list(decks.LAMMPS_PAIRS)}")
+    pair = lammps_pair  # LIGGGHTS has one form and ignores it
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _check_same_scene(scene, engine, out)
+    _check_same_scene(scene, engine, out, pair)
     if (out / "DONE").exists():
         return json.loads((out / "summary.json").read_text())
     for stale in ("FAILED", "summary.json"):
@@ -78,7 +86,7 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
         bar.start()
     try:
         result = run_in_process(engine, _transport, scene.to_dict(), str(out), str(bed / "bed.data"),
-                                list(engine_commands or []),
+                                list(engine_commands or []), pair,
                                 timeout=timeout, log=str(out / "engine.log"), engine_options=engine_options)
     except BlowUp as exc:
         (out / "FAILED").write_text(str(exc) + "\n")
@@ -93,17 +101,20 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
         stop.set()
         if bar:
             bar.join(2)
-    return _finish(scene, engine, out, bed, result, time.monotonic() - wall0)
+    return _finish(scene, engine, out, bed, result, time.monotonic() - wall0, pair)
 
 
-def _check_same_scene(scene: Scene, engine: str, out: Path) -> None:
-    """A run directory belongs to one scene and engine: refuse to mix."""
+def _check_same_scene(scene: Scene, engine: str, out: Path, lammps_pair: str = decks.TRANSPORT_PAIR) -> None:
+    """A run directory belongs to one scene and engine (and LAMMPS pair form): refuse to mix."""
     meta = out / "run.json"
     mine = {"engine": engine, "scene": scene.to_dict()}
+    if engine == "lammps" and lammps_pair != "legacy":  # run directories from before the pair choice are legacy
+        mine["lammps_pair"] = lammps_pair
     if meta.exists():
         theirs = json.loads(meta.read_text())
         if theirs != json.loads(json.dumps(mine)):
-            raise ValueError(f"run directory {out} holds a run of another scene or engine ({theirs['engine']}); "
+            raise ValueError(f"run directory {out} holds a run of another scene, engine or LAMMPS pair form "
+                             f"({theirs['engine']}, {theirs.get('lammps_pair', 'legacy')}); "
                              "give a new --out directory or delete this one")
         return
     scene.save(out / "scene.yaml")
@@ -143,7 +154,8 @@ def _progress(path: Path, total: float, stop: threading.Event) -> None:
             bar.refresh()
 
 
-def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall: float) -> dict:
+def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall: float,
+            lammps_pair: str = decks.TRANSPORT_PAIR) -> dict:
     import pandas as pd
 
     series = pd.read_csv(out / "series.csv")
@@ -153,7 +165,8 @@ def _finish(scene: Scene, engine: str, out: Path, bed: Path, result: dict, wall:
     q_mean, q_err, q_tau = mean_error(steady.Q.to_numpy(), scene.outputs.series_every)
     g_mean, d_mean = (float(steady[k].mean()) if len(steady) else float("nan") for k in ("glued_fx", "drag_fx"))
     summary = {
-        "scene": scene.to_dict(), "engine": engine, "n_grains": result["natoms"], "steps": result["step"],
+        "scene": scene.to_dict(), "engine": engine, **({"lammps_pair": lammps_pair} if engine == "lammps" else {}),
+        "n_grains": result["natoms"], "steps": result["step"],
         "t_end": result["t"], "steady_from": t_start, "Q_mean": q_mean, "Q_err": q_err, "Q_tau": q_tau,
         "glued_fx_mean": g_mean, "drag_fx_mean": d_mean, "tau": scene.fluid.tau,
         "moving_mean": float(steady.moving.mean()) if len(steady) else float("nan"),
@@ -187,7 +200,8 @@ def _contact_softness(scene: Scene, v_max: float) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------------- child side
-def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_commands: list[str] = ()) -> dict:
+def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_commands: list[str] = (),
+               lammps_pair: str = decks.TRANSPORT_PAIR) -> dict:
     """Runs next to the engine (child process): deck, coupling, chunked run loop, outputs."""
     scene = Scene.from_dict(scene_dict)
     out = Path(out)
@@ -202,12 +216,13 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
         ids = decks.launch_selection(scene, atoms["id"], atoms["z"], atoms["type"])
         coupler.initialise(atoms["z"], atoms["diameter"] / 2.0)
         deck = decks.render_transport(scene, engine.name, bed_data=bed_data, outdir=out, launch_ids=ids,
-                                      with_dumps=False)
+                                      with_dumps=False, lammps_pair=lammps_pair)
         deck_path = out / f"transport.{ext}"
         _reset_series(out, None)
     else:
         step0, restart_file, state_file = last
-        deck = decks.render_transport(scene, engine.name, restart=str(restart_file), outdir=out, with_dumps=False)
+        deck = decks.render_transport(scene, engine.name, restart=str(restart_file), outdir=out, with_dumps=False,
+                                      lammps_pair=lammps_pair)
         deck_path = out / f"transport-resume-{step0}.{ext}"
         with np.load(state_file, allow_pickle=False) as st:
             state = {k: st[k] for k in st.files}
@@ -216,15 +231,19 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
             from aeolian.profiles import ProfileAccumulator
             coupler.profiles = profiles = ProfileAccumulator.from_state({k[2:]: v for k, v in state.items() if k.startswith("p_")})
         _reset_series(out, step0)
+    dt = scene.dt
+    every = scene.coupling.every
+    chunk = chunk_steps(scene)
+    restart_every = max(chunk, chunk * int(round(scene.outputs.restart_every / (dt * chunk))))
+    # The engine writes its restarts inside the run (output `restart N`): a `write_restart` between chunks would
+    # make the next chunk `pre yes`, and that setup perturbs the trajectory (docs/dem.md, "Not the restarts either").
+    deck += (f"\n# restart files, written by the engine inside the run\n"
+             f"restart         {restart_every} {rdir / 'restart.*'}\n")
     if engine_commands:
         deck += "\n# unvalidated engine commands given to the run\n" + "\n".join(engine_commands) + "\n"
     deck_path.write_text(_hand_deck(deck, scene, engine.name, out))
     engine.commands(deck.splitlines())
     _write_json(out / "progress.json", {"t": engine.step() * scene.dt, "step": engine.step(), "dt": engine.dt()})
-    dt = scene.dt
-    every = scene.coupling.every
-    chunk = chunk_steps(scene)
-    restart_every = max(chunk, chunk * int(round(scene.outputs.restart_every / (dt * chunk))))
     if profiles is not None:
         coupler.profile_every_calls = max(1, int(round(scene.outputs.profiles.every / (dt * every))))
         coupler.profile_start_step = int(round(scene.outputs.profiles.start / dt))
@@ -250,9 +269,13 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
             series.flush()
             _write_json(out / "progress.json", {"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt()})
             if engine.step() % restart_every == 0 and engine.step() < total:
-                _write_restart(engine, coupler, rdir)
+                _save_state(engine.step(), coupler, rdir)
     finally:
         series.close()
+    kept = {f"restart.{k}" for k in _restarts(rdir)}
+    for p in rdir.glob("restart.*"):  # the engine's restart at the last step, which no state file pairs
+        if p.name not in kept:
+            p.unlink()
     os.replace(out / "series.csv.partial", out / "series.csv")
     if profiles is not None:
         tmp = out / "profiles.csv.tmp"
@@ -326,12 +349,11 @@ def _reset_series(out: Path, step0: int | None) -> None:
     os.replace(tmp, part)
 
 
-def _write_restart(engine, coupler: Coupler, rdir: Path) -> None:
-    """Engine restart, then the coupling state; the pair counts only once the state file exists."""
-    step = engine.step()
-    tmp = rdir / "tmp.restart"
-    engine.command(f"write_restart {tmp}")
-    os.replace(tmp, rdir / f"restart.{step}")
+def _save_state(step: int, coupler: Coupler, rdir: Path) -> None:
+    """The coupling state next to the engine's restart of `step`; the pair counts only once the state file exists."""
+    if not (rdir / f"restart.{step}").exists():
+        raise RuntimeError(f"the engine wrote no restart file {rdir / f'restart.{step}'} at step {step}; "
+                           "check engine.log (disk full? the restart command overridden by engine_commands?)")
     state = {f"c_{k}": np.asarray(v) for k, v in coupler.state().items()}
     if coupler.profiles is not None:
         state.update({f"p_{k}": np.asarray(v) for k, v in coupler.profiles.state().items()})
