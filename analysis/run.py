@@ -79,6 +79,8 @@ def run_parameters(rundir: Path, summary: dict) -> dict:
         "n_grains": summary.get("n_grains"), "t_end": summary.get("t_end"),
         "t_c": scene.get("contact", {}).get("t_c"), "v_max": summary.get("v_max"),
         "head_on_overlap": summary.get("head_on_overlap"),
+        # LAMMPS' contact form (its lever moves Q by ~9%, docs/dem.md); runs from before the choice were legacy
+        "lammps_pair": summary.get("lammps_pair", "legacy") if summary.get("engine") == "lammps" else None,
     }
     return out
 

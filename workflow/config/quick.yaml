@@ -30,10 +30,11 @@ dem:
     - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, time.duration: 150.0}}
     - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 600.0, time.duration: 300.0, domain.bed_depth: 6.0}}
     - {s_min: 200, s_max: 200, tau_min: 0.2, set: {domain.bed_depth: 20.0, time.duration: 200.0}}
-    # s >= 1e5 and tau >= 0.08 (u* >= 126): impacts are fast enough that t_c/20 under-resolves them; with
-    # dt = 0.0025 a grain was lost through the bed at t = 131 of the rest run (fresh clone, 2026-12-16), with
-    # dt = 0.00125 the same run completes (1 min 8 s)
-    - {s_min: 1.0e+5, tau_min: 0.08, set: {time.dt: 0.00125}}
+    # s >= 1e5 and tau >= 0.08 (u* >= 126): the fastest grains (~90 sqrt(g d)) would overlap a grain met head on by
+    # 1.45 d at t_c = 0.05 (docs/dem.md, "Runs"), and grains were lost through the bed: at dt = t_c/20 in the rest run
+    # (t = 131), at dt = t_c/40 in the launch run once LAMMPS ran on pair granular (t = 94.5; fresh clone,
+    # 2026-12-16). A stiffer contact, t_c = 0.02 (dt = t_c/20 = 0.001), brings the bound to 0.6 d
+    - {s_min: 1.0e+5, tau_min: 0.08, set: {contact.t_c: 0.02}}
   creep:
     s: [2000]
     engine: [lammps]
