@@ -108,3 +108,21 @@ def test_a_run_directory_keeps_its_lammps_pair_form(tmp_path):
     _check_same_scene(scene, "lammps", tmp_path, "granular")  # the same run again: accepted
     with pytest.raises(ValueError, match="LAMMPS pair form .*granular"):
         _check_same_scene(scene, "lammps", tmp_path, "legacy")
+
+
+def test_lost_atoms_name_soft_contacts_when_the_fastest_grains_overlap_too_far():
+    """A grain lost through the bed at a valid step: if the run's fastest grain (progress.json's v_max) would overlap
+    a grain head on by more than SOFT_OVERLAP, the message names the soft contacts and the contact time that brings
+    the overlap to SAFE_OVERLAP; slow grains keep the general message, and a step above t_c/10 names the step."""
+    from aeolian.dem.runner import _blowup_message
+
+    scene = resolve("smoke")
+    lost = "LAMMPS error during `run 400`: ERROR: Lost atoms: original 374 current 373"
+    fast = 2.0 * SOFT_OVERLAP / scene.head_on_overlap(1.0)  # overlap 2 SOFT_OVERLAP (Hooke: linear in the speed)
+    soft = _blowup_message(lost, scene, scene.dt, fast)
+    assert "too soft" in soft and "Lost atoms" in soft
+    t_c = float(re.search(r"lower contact.t_c to ([0-9.e-]+)", soft).group(1))
+    assert t_c == pytest.approx(scene.contact.t_c * SAFE_OVERLAP / (2.0 * SOFT_OVERLAP), rel=0.01)
+    for general in (_blowup_message(lost, scene, scene.dt, 0.1 * fast), _blowup_message(lost, scene, scene.dt),
+                    _blowup_message(lost, scene, 0.5 * scene.contact.t_c, fast)):
+        assert "too soft" not in general and "lower time.dt" in general

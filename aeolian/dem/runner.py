@@ -92,7 +92,8 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
         (out / "FAILED").write_text(str(exc) + "\n")
         raise
     except EngineError as exc:
-        msg = _blowup_message(str(exc), scene, _engine_dt(out, scene))
+        last = _last_progress(out)
+        msg = _blowup_message(str(exc), scene, float(last.get("dt", scene.dt)), last.get("v_max"))
         (out / "FAILED").write_text(msg + "\n")
         if msg != str(exc):
             raise BlowUp(msg) from exc
@@ -123,16 +124,27 @@ def _check_same_scene(scene: Scene, engine: str, out: Path, lammps_pair: str = d
     os.replace(tmp, meta)
 
 
-def _engine_dt(out: Path, scene: Scene) -> float:
-    """The time step the engine last ran with (progress.json), else the scene's."""
+def _last_progress(out: Path) -> dict:
+    """The run's last progress.json (t, step, the engine's dt, the fastest grain speed so far), {} if none."""
     try:
-        return float(json.loads((out / "progress.json").read_text())["dt"])
-    except (OSError, ValueError, KeyError):
-        return scene.dt
+        return json.loads((out / "progress.json").read_text())
+    except (OSError, ValueError):
+        return {}
 
 
-def _blowup_message(text: str, scene: Scene, dt: float) -> str:
+def _blowup_message(text: str, scene: Scene, dt: float, v_max: float | None = None) -> str:
+    """The engine's error with its likely cause and fix: a step too long for the contact time, contacts too soft
+    for the fastest grains (their head-on overlap, Scene.head_on_overlap, above SOFT_OVERLAP), or else both and
+    the wind's strength."""
     if "Lost atoms" in text or "lost atoms" in text:
+        overlap = scene.head_on_overlap(v_max) if v_max and math.isfinite(v_max) else 0.0
+        if dt <= scene.contact.t_c / 10 * (1 + 1e-9) and overlap > SOFT_OVERLAP:
+            return (f"blow-up: the engine lost atoms (grains passed through the bed and left the box). The contacts "
+                    f"are too soft for this wind: the fastest grain had reached {v_max:.3g} sqrt(g d), and a grain "
+                    f"that fast meeting another head on would overlap it by {overlap:.2g} d at contact.t_c = "
+                    f"{scene.contact.t_c:g}; lower contact.t_c to {scene.contact.t_c * SAFE_OVERLAP / overlap:.2g} or "
+                    f"below (with time.dt: auto the step follows; the bed is re-made), or lower fluid.tau (now "
+                    f"{scene.fluid.tau:.4g}, u* = {scene.u_star:.4g}).\nengine said: {text}")
         return (f"blow-up: the engine lost atoms (grains left the box through a fixed boundary). The contacts are "
                 f"under-resolved or the bed overlaps: lower time.dt (the engine ran with {dt:.4g}; t_c/20 = "
                 f"{scene.contact.t_c / 20:.4g}) or raise contact.t_c, and re-make the bed; or the wind is too strong for "
@@ -267,7 +279,8 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
                 raise BlowUp(coupler.failure)
             _series_row(writer, engine, coupler, scene)
             series.flush()
-            _write_json(out / "progress.json", {"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt()})
+            _write_json(out / "progress.json", {"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt(),
+                                                "v_max": math.sqrt(coupler.v2max)})
             if engine.step() % restart_every == 0 and engine.step() < total:
                 _save_state(engine.step(), coupler, rdir)
     finally:
