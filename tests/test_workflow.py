@@ -20,7 +20,7 @@ CONFIGS = ROOT / "workflow" / "config"
 SMOKE_SWEEP = CONFIGS / "sweeps" / "smoke.tsv"
 FIGURES = ["fig1", "fig2", "fig3", "fig4", "figS1", "figS2", "figS3"]
 BEDS = {"smoke": 1, "quick": 5, "paper": 2}  # shared beds per config (see test_dry_run; quick: the s >= 1e5, tau >= 0.08
-# runs settle their bed with their own, halved time step)
+# runs settle their bed with their own, stiffer contact)
 
 
 def snakemake(workdir: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -278,3 +278,30 @@ def test_smoke_end_to_end(tmp_path):
     again = snakemake(work, *args)
     assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
     assert {p: p.stat().st_mtime for p in results.rglob("*") if p.is_file()} == stamps
+
+
+def test_stale_run_check_keeps_an_interrupted_run_of_the_same_scene(tmp_path):
+    """workflow/scripts/clear_stale_run.py, run before every DEM job: an interrupted run of the job's scene, engine and
+    LAMMPS pair form stays (it resumes); one of another scene, or a LAMMPS run from before the transport decks took
+    pair granular (no pair form in run.json: legacy), is emptied."""
+    sys.path.insert(0, str(ROOT / "workflow" / "scripts"))
+    try:
+        from clear_stale_run import main
+    finally:
+        sys.path.pop(0)
+    from aeolian.dem.runner import run_identity
+    from aeolian.scene import resolve
+
+    scene = resolve("smoke")
+    scene_file = tmp_path / "scene.yaml"
+    scene.save(scene_file)
+    for engine, identity, kept in (("lammps", run_identity(scene, "lammps"), True),
+                                   ("liggghts", run_identity(scene, "liggghts"), True),
+                                   ("lammps", run_identity(scene, "lammps", "legacy"), False),
+                                   ("lammps", run_identity(scene.with_overrides(["fluid.tau=0.06"]), "lammps"), False)):
+        rundir = tmp_path / "run"
+        (rundir / "restart").mkdir(parents=True)
+        (rundir / "run.json").write_text(json.dumps(identity))
+        assert main(str(scene_file), engine, str(rundir)) == 0
+        assert rundir.exists() == kept, (engine, identity.get("lammps_pair"))
+        shutil.rmtree(rundir, ignore_errors=True)

@@ -105,15 +105,21 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
     return _finish(scene, engine, out, bed, result, time.monotonic() - wall0, pair)
 
 
-def _check_same_scene(scene: Scene, engine: str, out: Path, lammps_pair: str = decks.TRANSPORT_PAIR) -> None:
-    """A run directory belongs to one scene and engine (and LAMMPS pair form): refuse to mix."""
-    meta = out / "run.json"
+def run_identity(scene: Scene, engine: str, lammps_pair: str = decks.TRANSPORT_PAIR) -> dict:
+    """What a run directory's run.json holds: the engine, the scene and (LAMMPS) the pair form, as JSON data."""
     mine = {"engine": engine, "scene": scene.to_dict()}
     if engine == "lammps" and lammps_pair != "legacy":  # run directories from before the pair choice are legacy
         mine["lammps_pair"] = lammps_pair
+    return json.loads(json.dumps(mine))
+
+
+def _check_same_scene(scene: Scene, engine: str, out: Path, lammps_pair: str = decks.TRANSPORT_PAIR) -> None:
+    """A run directory belongs to one scene and engine (and LAMMPS pair form): refuse to mix."""
+    meta = out / "run.json"
+    mine = run_identity(scene, engine, lammps_pair)
     if meta.exists():
         theirs = json.loads(meta.read_text())
-        if theirs != json.loads(json.dumps(mine)):
+        if theirs != mine:
             raise ValueError(f"run directory {out} holds a run of another scene, engine or LAMMPS pair form "
                              f"({theirs['engine']}, {theirs.get('lammps_pair', 'legacy')}); "
                              "give a new --out directory or delete this one")

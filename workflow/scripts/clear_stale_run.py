@@ -1,4 +1,5 @@
-"""Empty a DEM run directory that holds a run of another scene or engine (the base scene or a sweep row changed), or
+"""Empty a DEM run directory that holds a run of another scene, engine or LAMMPS pair form (the base scene or a sweep
+row changed, or the run is from before LAMMPS' transport decks took pair granular), or
 a finished run whose outputs Snakemake removed to redo it.
 
     python workflow/scripts/clear_stale_run.py SCENE.yaml ENGINE RUN_DIR
@@ -14,6 +15,7 @@ import shutil
 import sys
 from pathlib import Path
 
+from aeolian.dem.runner import run_identity
 from aeolian.scene import Scene
 
 
@@ -25,7 +27,7 @@ def main(scene_file: str, engine: str, rundir: str) -> int:
         shutil.rmtree(rundir)  # Snakemake removed the outputs of a finished run to redo it (e.g. its bed changed)
         print(f"{rundir}: finished run asked to be redone; removed")
         return 0
-    mine = json.loads(json.dumps({"engine": engine, "scene": Scene.load(scene_file).to_dict()}))
+    mine = run_identity(Scene.load(scene_file), engine)  # the CLI's default LAMMPS pair form, as the rule runs it
     if json.loads(meta.read_text()) != mine:
         shutil.rmtree(rundir)
         print(f"{rundir}: held a run of another scene or engine; removed")
