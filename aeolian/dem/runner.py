@@ -68,10 +68,9 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
         raise ValueError(f"engine {engine!r} is not known; use one of {list(decks.ENGINES)}")
     if lammps_pair not in decks.LAMMPS_PAIRS:
         raise ValueError(f"lammps_pair {lammps_pair!r}: use one of {list(decks.LAMMPS_PAIRS)}")
-    pair = lammps_pair  # LIGGGHTS has one form and ignores it
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _check_same_scene(scene, engine, out, pair)
+    _check_same_scene(scene, engine, out, lammps_pair)
     if (out / "DONE").exists():
         return json.loads((out / "summary.json").read_text())
     for stale in ("FAILED", "summary.json"):
@@ -86,7 +85,7 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
         bar.start()
     try:
         result = run_in_process(engine, _transport, scene.to_dict(), str(out), str(bed / "bed.data"),
-                                list(engine_commands or []), pair,
+                                list(engine_commands or []), lammps_pair,  # LIGGGHTS has one form
                                 timeout=timeout, log=str(out / "engine.log"), engine_options=engine_options)
     except BlowUp as exc:
         (out / "FAILED").write_text(str(exc) + "\n")
@@ -102,7 +101,7 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
         stop.set()
         if bar:
             bar.join(2)
-    return _finish(scene, engine, out, bed, result, time.monotonic() - wall0, pair)
+    return _finish(scene, engine, out, bed, result, time.monotonic() - wall0, lammps_pair)
 
 
 def run_identity(scene: Scene, engine: str, lammps_pair: str = decks.TRANSPORT_PAIR) -> dict:
