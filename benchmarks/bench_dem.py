@@ -41,6 +41,7 @@ from aeolian.scene import Scene, resolve
 GRAINS_PER_LENGTH = 10.4  # smoke scene: 1040 grains for Lx = 100
 OLD_SKIN = 0.1  # the neighbour skin (units of d_max) before decks.NEIGHBOR_SKIN = 0.5
 RATE = "cpu_rate"  # atom-steps per CPU second of the engine process (set by --clock)
+LAMMPS_STYLES = {"granular": "pair granular", "legacy": "gran/hooke/history"}  # decks.LAMMPS_PAIRS -> table label
 
 
 def scene_for(n: int, warmup: float) -> Scene:
@@ -122,7 +123,8 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
         # in-situ profiles from the start of the measurement, at the scene's interval (0.15 = 100 steps)
         cont = sc.with_overrides({"time.duration": step0 * sc.dt + duration, "outputs.restart_every": 1e6,
                                   "outputs.profiles.start": 0.0})
-        pair, other = decks.TRANSPORT_PAIR, "legacy" if decks.TRANSPORT_PAIR == "granular" else "granular"
+        pair = decks.TRANSPORT_PAIR
+        other = next(p for p in decks.LAMMPS_PAIRS if p != pair)
         configs = [("bare", pair), ("bare-skin", OLD_SKIN)] + [("coupled", e) for e in everies] + \
             ([("bare", other)] if engine == "lammps" else [])
         best: dict = {}
@@ -141,8 +143,7 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
                     share[(kind, opt)] = (r.get("callback_share", float("nan")), r.get("python_share", float("nan")),
                                           r.get("profile_share", float("nan")), r.get("profile_frames", 0))
                 natoms = r["natoms"]
-        names = {"granular": "pair granular", "legacy": "gran/hooke/history"}
-        style = {"lammps": names[pair], "liggghts": "gran model hooke/stiffness"}[engine]
+        style = {"lammps": LAMMPS_STYLES[pair], "liggghts": "gran model hooke/stiffness"}[engine]
         for e in everies:
             rows.append({"grains": natoms, "engine": engine, "style": style, "every": e,
                          "bare": best[("bare", pair)], "coupled": best[("coupled", e)],
@@ -151,7 +152,7 @@ def measure(n: int, duration: float, warmup: float, repeat: int, work: Path, eve
         rows.append({"grains": natoms, "engine": engine, "style": f"{style.split()[-1]}, skin {OLD_SKIN:g}", "every": 0,
                      "bare": best[("bare-skin", OLD_SKIN)], "coupled": float("nan"), "share": float("nan")})
         if engine == "lammps":
-            rows.append({"grains": natoms, "engine": engine, "style": names[other], "every": 0,
+            rows.append({"grains": natoms, "engine": engine, "style": LAMMPS_STYLES[other], "every": 0,
                          "bare": best[("bare", other)], "coupled": float("nan"), "share": float("nan")})
     return rows
 
@@ -200,8 +201,8 @@ def main() -> None:
     print("\nratios side by side (same grains, same run):")
     for n in sorted({r["grains"] for r in rows}):
         by = {(r["engine"], r["style"]): r for r in rows if r["grains"] == n and r["every"] in (0, everies[0])}
-        gra, leg = by[("lammps", "pair granular")], by[("lammps", "gran/hooke/history")]
-        lmp, lig = (gra, leg)[decks.TRANSPORT_PAIR != "granular"], by[("liggghts", "gran model hooke/stiffness")]
+        gra, leg = (by[("lammps", LAMMPS_STYLES[p])] for p in ("granular", "legacy"))
+        lmp, lig = by[("lammps", LAMMPS_STYLES[decks.TRANSPORT_PAIR])], by[("liggghts", "gran model hooke/stiffness")]
         lmp_skin = by[("lammps", f"{lmp['style'].split()[-1]}, skin {OLD_SKIN:g}")]
         print(f"{n:7d} grains: LIGGGHTS/LAMMPS ({lmp['style']}) bare {lig['bare'] / lmp['bare']:.3f}, coupled "
               f"{lig['coupled'] / lmp['coupled']:.3f}; pair granular/legacy (LAMMPS bare) "

@@ -147,7 +147,7 @@ def _blowup_message(text: str, scene: Scene, dt: float, v_max: float | None = No
             return (f"blow-up: the engine lost atoms (grains passed through the bed and left the box). The contacts "
                     f"are too soft for this wind: the fastest grain had reached {v_max:.3g} sqrt(g d), and a grain "
                     f"that fast meeting another head on would overlap it by {overlap:.2g} d at contact.t_c = "
-                    f"{scene.contact.t_c:g}; lower contact.t_c to {scene.contact.t_c * SAFE_OVERLAP / overlap:.2g} or "
+                    f"{scene.contact.t_c:g}; lower contact.t_c to {_safe_t_c(scene, overlap):.2g} or "
                     f"below (with time.dt: auto the step follows; the bed is re-made), or lower fluid.tau (now "
                     f"{scene.fluid.tau:.4g}, u* = {scene.u_star:.4g}).\nengine said: {text}")
         return (f"blow-up: the engine lost atoms (grains left the box through a fixed boundary). The contacts are "
@@ -206,14 +206,20 @@ def _contact_softness(scene: Scene, v_max: float) -> dict:
     SOFT_OVERLAP, a warning (also on stderr) with the contact time that brings it to SAFE_OVERLAP."""
     overlap = scene.head_on_overlap(v_max)
     out = {"v_max": v_max, "head_on_overlap": overlap, "warnings": []}
-    if overlap > SOFT_OVERLAP:  # the overlap grows as t_c for both laws at a given speed
+    if overlap > SOFT_OVERLAP:
         out["warnings"].append(
             f"soft contacts: the fastest grain moved at {v_max:.3g} sqrt(g d); a grain that fast meeting another head "
             f"on would overlap it by {overlap:.2g} d (contact.t_c = {scene.contact.t_c:g}), more than {SOFT_OVERLAP} d: "
             f"the fastest impacts can pass through the bed; lower contact.t_c to "
-            f"{scene.contact.t_c * SAFE_OVERLAP / overlap:.2g} or below (with time.dt: auto the step follows)")
+            f"{_safe_t_c(scene, overlap):.2g} or below (with time.dt: auto the step follows)")
         warnings.warn(out["warnings"][-1], stacklevel=3)
     return out
+
+
+def _safe_t_c(scene: Scene, overlap: float) -> float:
+    """The contact time at which `overlap` (the head-on overlap at the scene's t_c) becomes SAFE_OVERLAP: at a given
+    speed the overlap grows as t_c for both laws."""
+    return scene.contact.t_c * SAFE_OVERLAP / overlap
 
 
 # ---------------------------------------------------------------------------------------------------- child side

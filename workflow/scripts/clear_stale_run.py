@@ -30,7 +30,7 @@ def main(scene_file: str, engine: str, rundir: str) -> int:
     mine = run_identity(Scene.load(scene_file), engine)  # the CLI's default LAMMPS pair form, as the rule runs it
     if json.loads(meta.read_text()) != mine:
         shutil.rmtree(rundir)
-        print(f"{rundir}: held a run of another scene or engine; removed")
+        print(f"{rundir}: held a run of another scene, engine or LAMMPS pair form; removed")
     return 0
 
 
