@@ -20,8 +20,10 @@ dem:
   overrides:
     - {s_min: 2000, s_max: 2000, tau_min: 0.08, set: {contact.t_c: 0.02}}
     - {s_min: 1.0e+4, set: {wind.top: 1500.0, contact.t_c: 0.015}}
-    - {s_min: 1.0e+5, set: {wind.top: 3000.0, contact.t_c: 0.008}}
-    - {s_min: 1.0e+6, set: {wind.top: 5000.0, contact.t_c: 0.005}}
+    # s >= 1e5: the quick config's s = 2e5, v_s = 300 runs reach ~4000 d and ~420 sqrt(g d) in 300 time units;
+    # s >= 1e6 scales them to v_s = 1000 (hop heights as v_s^2, grain speeds as v_s: ~45000 d, ~1400 sqrt(g d))
+    - {s_min: 1.0e+5, set: {wind.top: 6000.0, contact.t_c: 0.006}}
+    - {s_min: 1.0e+6, set: {wind.top: 60000.0, contact.t_c: 0.002}}
   creep:
     s: [2000]
     engine: [lammps, liggghts]

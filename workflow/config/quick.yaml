@@ -23,17 +23,17 @@ dem:
     # the 3D box of Kamath et al. 2022 (200 x 8), reduced to 30 x 6 with a 6 d bed (~1,100 grains)
     kamath3d: {domain.kind: 3d, domain.Lx: 30.0, domain.Ly: 6.0, domain.bed_depth: 6.0}
   overrides:
-    # s = 2000, tau >= 0.1: the fastest grains reach ~100 sqrt(g d); t_c = 0.025 keeps them under the bound
-    - {s_min: 2000, s_max: 2000, tau_min: 0.1, set: {contact.t_c: 0.025}}
+    # s = 2000, tau >= 0.06: the fastest grains reach ~110 sqrt(g d); t_c = 0.025 keeps them under the bound
+    - {s_min: 2000, s_max: 2000, tau_min: 0.06, set: {contact.t_c: 0.025}}
     # s >= 1e4: grains respond slowly to the wind (drag time ~ v_s): a faster launch keeps the launched grains
     # saltating; hops reach higher (top 1000), grains ~150 sqrt(g d) (t_c = 0.02)
     - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, time.duration: 150.0, wind.top: 1000.0, contact.t_c: 0.02}}
-    # s >= 1e5: hops of up to ~2000 d (top 4000), grains ~200 sqrt(g d) (t_c = 0.01), the build-up from rest is slow
-    # (300 time units), and few grains move, so a thinner bed (6 d) halves the cost; from tau = 0.08 grains reach
-    # ~350 sqrt(g d) (t_c = 0.007)
-    - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 4000.0, time.duration: 300.0, domain.bed_depth: 6.0,
+    # s >= 1e5: hops of up to ~4000 d (top 6000), grains ~250 sqrt(g d) (t_c = 0.01), the build-up from rest is slow
+    # (300 time units), and few grains move, so a thinner bed (6 d) halves the cost; from tau = 0.03 grains reach
+    # ~350-420 sqrt(g d) (t_c = 0.007)
+    - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 6000.0, time.duration: 300.0, domain.bed_depth: 6.0,
                             contact.t_c: 0.01}}
-    - {s_min: 1.0e+5, tau_min: 0.08, set: {contact.t_c: 0.007}}
+    - {s_min: 1.0e+5, tau_min: 0.03, set: {contact.t_c: 0.007}}
     - {s_min: 200, s_max: 200, tau_min: 0.2, set: {domain.bed_depth: 20.0, time.duration: 200.0}}
   creep:
     s: [2000]
