@@ -28,7 +28,7 @@ def synthetic_runs(state="saturated", rng=None):
             ratio = paper.cooperative_factor(x, **SPLASH)
             v = paper.saturated_velocity(u, ratio) if state == "saturated" else paper.undersaturated_velocity(u, ratio)
             q = x * (1 + 7.6 * x) * v * np.exp(rng.normal(0, 0.05))
-            rows.append(dict(s=s, v_s=v_s, tau=tau, drag="duran", closure="rc7", engine="lammps", init="launch",
+            rows.append(dict(s=s, v_s=v_s, tau=tau, drag="duran", closure="mixing_length", engine="lammps", init="launch",
                              Q=q, Q_err=0.05 * q, phi0=SPLASH["phi_stat"] + 0.1 * (1 - np.exp(-x / 0.17)),
                              taug0=x, tau_t_true=tau_t))
     return pd.DataFrame(rows)
@@ -63,7 +63,7 @@ def test_dem_figures_are_written(tmp_path):
     runs = synthetic_runs("saturated")
     und = synthetic_runs("undersaturated")
     und["init"] = "rest"
-    und["closure"] = "rough"
+    und["closure"] = "fully_rough"
     allruns = pd.concat([runs, und], ignore_index=True)
     allruns["run"] = [f"r{i}" for i in range(len(allruns))]
     allruns.drop(columns="tau_t_true").to_csv(tmp_path / "runs.csv", index=False)

@@ -34,9 +34,9 @@ from analysis.observables import combine_runs  # noqa: E402
 
 # Symbols: closure -> marker (Fig. 1: dots/circles for the mixing-length closure, squares for fully rough);
 # engine -> edge colour (Fig. 4b: black for LAMMPS runs, green for LIGGGHTS runs); fill colour -> s.
-MARKERS = {"rc7": "o", "rough": "s"}
+MARKERS = {"mixing_length": "o", "fully_rough": "s"}
 EDGES = {"lammps": "black", "liggghts": "tab:green"}
-CLOSURE_LABEL = {"rc7": "mixing length (Eq. S2)", "rough": "fully rough (Eq. M2c)"}
+CLOSURE_LABEL = {"mixing_length": "mixing length (Eq. S2)", "fully_rough": "fully rough (Eq. M2c)"}
 GROUP = ["s", "v_s", "drag", "closure", "engine"]
 
 
@@ -51,14 +51,10 @@ def column(table: pd.DataFrame, *names: str) -> pd.Series:
     raise ValueError(f"table has none of the columns {names}; it has {list(table.columns)}")
 
 
-SCENE_CLOSURE = {"mixing_length": "rc7", "fully_rough": "rough"}
-
-
 def normalise_runs(runs: pd.DataFrame) -> pd.DataFrame:
-    """runs.csv of `aeolian analyze collect` in the workflow's vocabulary: closure rc7|rough, init launch|rest."""
+    """runs.csv of `aeolian analyze collect` with the sweep table's column names (``init`` for the scene's
+    ``initial``); the values are the scene's (closure mixing_length|fully_rough, init launch|rest)."""
     out = runs.copy()
-    if "closure" in out:
-        out["closure"] = out["closure"].map(lambda c: SCENE_CLOSURE.get(c, c))
     if "init" not in out and "initial" in out:
         out["init"] = out["initial"]
     return out

@@ -27,7 +27,7 @@ dem:
   creep:
     s: [2000]
     engine: [lammps, liggghts]
-    closure: [rc7, rough]
+    closure: [mixing_length, fully_rough]
     dump_every: 2.0
 resources:
   dem_run: {threads: 1, mem_mb: 8000, runtime: 2880}

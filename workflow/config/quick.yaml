@@ -38,5 +38,5 @@ dem:
   creep:
     s: [2000]
     engine: [lammps]
-    closure: [rc7]
+    closure: [mixing_length]
     dump_every: 2.0

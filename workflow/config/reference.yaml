@@ -26,5 +26,5 @@ dem:
   creep:
     s: [2000]
     engine: [lammps]
-    closure: [rc7]
+    closure: [mixing_length]
     dump_every: 5.0

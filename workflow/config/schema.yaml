@@ -130,8 +130,8 @@ properties:
             default: [lammps]
           closure:
             type: array
-            items: {type: string, enum: [rc7, rough]}
-            default: [rc7]
+            items: {type: string, enum: [mixing_length, fully_rough]}
+            default: [mixing_length]
           domain:
             type: array
             items: {type: string}

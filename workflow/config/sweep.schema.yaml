@@ -25,8 +25,8 @@ properties:
     description: drag law of Eq. S1, duran = [Re_c, C_d_inf, m] = [24, 0.5, 2], kamath = [32, 1, 1.5]
   closure:
     type: string
-    enum: [rc7, rough]
-    description: wind closure, rc7 = mixing length of Eq. S2 (R_c = 7), rough = fully rough Prandtl closure
+    enum: [mixing_length, fully_rough]
+    description: wind closure (the scene's wind.closure), mixing_length = Eq. S2 (R_c = 7), fully_rough = the Prandtl closure l_m = kappa (z - z_s)
   engine:
     type: string
     enum: [lammps, liggghts]

@@ -140,10 +140,9 @@ DEMCFG = config["dem"]
 BASE_SCENE = str(find_file(DEMCFG["scene"])) if Path(DEMCFG["scene"]).suffix else DEMCFG["scene"]
 
 
-# Sweep-table values -> scene keys (aeolian/scene.py). Short table values keep the run folder names readable.
+# Sweep-table columns -> scene keys (aeolian/scene.py); the table's values are the scene's values.
 SCENE_KEYS = {"s": "fluid.s", "v_s": "fluid.v_s", "tau": "fluid.tau", "drag": "fluid.drag_law",
               "closure": "wind.closure", "init": "initial.condition"}
-CLOSURES = {"rc7": "mixing_length", "rough": "fully_rough"}
 
 
 def scene_overrides(row):
@@ -159,7 +158,7 @@ def scene_overrides(row):
                          f"dem.domains ({sorted(domains)}); add it there or use one of those")
     sets.update(domains[row["domain"]])
     for col, key in SCENE_KEYS.items():
-        sets[key] = CLOSURES.get(row[col], row[col]) if col == "closure" else row[col]
+        sets[key] = row[col]
     return sets
 
 
