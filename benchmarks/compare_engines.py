@@ -9,7 +9,7 @@ each seed its own bed and launch, two runs at a time; Q averaged over t >= --ste
 engine's mean +- (scatter / sqrt n), the difference in combined errors, Welch's t-test and the Mann-Whitney test.
 With --shared-bed LIGGGHTS starts from LAMMPS' bed of each seed (the bed then cannot make the difference). Twelve
 seeds per engine take about 10 min on two cores (LAMMPS on pair granular, the transport decks' form; --pair
-legacy runs its faster form, whose contact lever gives a 9.5% higher Q). `splash`: one bed made by LAMMPS for
+legacy runs its faster form, whose contact lever gives a higher Q: docs/dem.md). `splash`: one bed made by LAMMPS for
 the smoke scene (Lx = 100) given to both engines, --impacts impacts of one grain at 15 sqrt(g d) and 15 degrees
 along it; prints the impactor's mean rebound height and ejecta per engine and the paired differences
 (docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact", has the measured tables).

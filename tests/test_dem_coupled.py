@@ -9,8 +9,8 @@ runs at a time (each run is its own engine process). The first seed's run serves
 engine. The smoke scene's contact law (friction 0.5, no tangential dashpot) is the same on both engines, LAMMPS on
 pair granular (the transport decks' form: LIGGGHTS' contact lever in the torque); with a tangential dashpot
 (contact.tangential_damping > 0) their Coulomb caps differ, and so does their Q. Three seeds resolve a ~30%
-difference; over 36 seeds per engine pair granular gives LIGGGHTS' Q to -1.7 +- 2.8%, and LAMMPS' legacy style,
-whose lever is the grain's radius, 7.7 +- 2.5% more (docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact"). The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
+difference; the 36-seed ensembles that resolve the contact lever's effect are in docs/dem.md ("LAMMPS against
+LIGGGHTS, contact by contact"). The wind solver alone (law of the wall to 1e-6, smooth-wall viscous
 sublayer + log law, prescribed tau_g against solve_ivp) is tested in tests/test_wind.py; one grain in a prescribed
 wind in tests/test_coupling.py.
 """

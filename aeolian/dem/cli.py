@@ -52,9 +52,9 @@ def register(subparsers) -> None:
                        help="override a dotted scene key (repeatable)")
         if name in ("deck", "run"):
             q.add_argument("--lammps-pair", choices=("granular", "legacy"), default="granular",
-                           help="LAMMPS contact style: pair granular (default; LIGGGHTS' contact lever r - delta/2 in "
-                                "the torque, and LIGGGHTS' Q) or legacy gran/<law>/history (1.5x faster; lever r, "
-                                "Q 9.5%% higher; docs/dem.md)")
+                           help="LAMMPS contact style: pair granular (default; the contact lever r - delta/2 in "
+                                "the torque, as LIGGGHTS) or legacy gran/<law>/history (faster; lever r, a higher Q: "
+                                "docs/dem.md, 'LAMMPS against LIGGGHTS')")
         if name == "run":
             q.add_argument("--beds", help="directory of prepared beds (default: <out>/../beds)")
             q.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -45,9 +45,9 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
     (:func:`_finish`) gives every mean with its window, error and status; :func:`aeolian.dem.record.exit_code`
     turns it into the CLI's exit code.
 
-    `lammps_pair` (LAMMPS only): 'granular' (pair granular, the default: LIGGGHTS' contact lever r - delta/2 in the
-    torque, and LIGGGHTS' Q), or 'legacy' gran/<law>/history (1.5x faster, the lever r: Q 9.5% higher; docs/dem.md,
-    "LAMMPS against LIGGGHTS").
+    `lammps_pair` (LAMMPS only): 'granular' (pair granular, the default: the contact lever r - delta/2 in the
+    torque, as LIGGGHTS), or 'legacy' gran/<law>/history (faster, the lever r, a higher Q: docs/dem.md, "LAMMPS
+    against LIGGGHTS").
 
     `engine_commands`: engine input lines issued after the transport deck at every start, NOT validated against the
     scene (expert diagnostics, e.g. an extra compute); they are written into the deck file of the start."""
