@@ -92,6 +92,8 @@ def load_sweep(path):
 
 # the laboratory transport rates Figs. 1 and 4 draw beside the DEM (config key lab_data; relative to the project)
 LAB_DATA = str(find_file(config["lab_data"]))
+# quoted single-run errors against seed scatter (benchmarks/calibrate_errors.py), shown beside the DEM numbers
+ERROR_CALIBRATION = str(BASE / "docs" / "validation" / "calibrate_errors.json")
 if config["dem"]["enabled"] and not Path(LAB_DATA).exists():
     raise ValueError(f"config key lab_data: {LAB_DATA} does not exist; give the path of lab_transport.csv "
                      "(shared/data/ beside the project)")

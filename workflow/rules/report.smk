@@ -19,6 +19,7 @@ rule report:
         ),
         summaries=expand(f"{RESULTS}/dem/runs/{{run}}/summary.json", run=RUN_IDS),  # the runs' statuses
         lab=LAB_DATA,
+        calibration=ERROR_CALIBRATION,
     output:
         f"{RESULTS}/report.md",
     log:

@@ -194,6 +194,23 @@ def run_status_lines(rundirs: list[str]) -> list[str]:
     return [*lines, ""]
 
 
+def calibration_lines(path: Path) -> list[str]:
+    """How far single-run errors can be trusted: the quoted errors of one run against the scatter of the same
+    observable over independent seeds (benchmarks/calibrate_errors.py, docs/validation.md), as measured."""
+    if not path.exists():
+        return []
+    cal = json.loads(path.read_text())
+    rows = [f"| {r['observable']} | {r['runs']} | {fmt(r['scatter'])} | {fmt(r['quoted_rms'])} | "
+            f"{r['quoted_over_scatter']:.2f} |" for r in cal["table"]]
+    return ["", f"Errors of single runs (block bootstrap over time) against the scatter over {cal['table'][0]['runs']} "
+            f"seeds of one scene (the smoke scene over 600 time units: `{cal['command']}`, commit {cal['commit']}; docs/validation.md, \"Error bars "
+            "against seed scatter\"). A ratio below 1 means a single run's error understates how much another seed "
+            "differs (for Q, a part of Q differs between seeds over the whole run, a slow mode or the bed itself, "
+            "which no error of one run can see); above 1, that it overstates it.", "",
+            "| observable | seeds | seed scatter | quoted error (rms) | quoted / scatter |", "|---|---|---|---|---|",
+            *rows, ""]
+
+
 def main(sm) -> None:
     figures = sorted({Path(f).stem for f in sm.input.figures})
     numbers = {"fig2": model_numbers(Path(sm.input.model)), "figS2": phase_line_numbers(Path(sm.input.phase_line))}
@@ -216,6 +233,7 @@ def main(sm) -> None:
         lines += [f"DEM runs: {len(runs)} (table `dem/runs.csv`)."]
         lines += run_status_lines(list(sm.params.rundirs))
         lines += budget_lines(list(sm.params.rundirs))
+        lines += calibration_lines(Path(sm.input.calibration))
         if "head_on_overlap" in runs:  # the runs' summaries warned: contacts too soft for their fastest grains
             soft = runs[runs["head_on_overlap"] > SOFT_OVERLAP]
             if len(soft):
