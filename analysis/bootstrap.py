@@ -12,6 +12,7 @@ recomputes the estimator on it. The error is the spread of the replicates.
 
 from __future__ import annotations
 
+import copy
 from typing import Callable
 
 import numpy as np
@@ -144,20 +145,26 @@ class TimeBlocks:
         """Time spanned by the blocks (t_hi of the last - t_lo of the first)."""
         return float(self.t_hi[-1] - self.t_lo[0])
 
+    def take(self, positions) -> "TimeBlocks":
+        """The blocks at ``positions`` (0 .. len - 1, in time order), as TimeBlocks."""
+        keep = np.asarray(positions, int)
+        if keep.size == 0:
+            raise ValueError("take: no block selected")
+        sub = copy.copy(self)  # shares the edges; the per-block arrays below are new
+        sub.index = [self.index[i] for i in keep]
+        sub.t_lo = [self.t_lo[i] for i in keep]
+        sub.t_hi = [self.t_hi[i] for i in keep]
+        sub._sums, sub._contact, sub._force = self._sums[keep], self._contact[keep], self._force[keep]
+        sub._counts = self._counts[keep]
+        return sub
+
     def since(self, t_start: float) -> "TimeBlocks":
         """The blocks that begin at or after ``t_start`` (the steady window of the run record), as TimeBlocks."""
         keep = np.nonzero(np.asarray(self.t_lo, float) >= t_start - 1e-9)[0]
         if keep.size == 0:
             raise ValueError(f"no time block begins at or after t = {t_start:g} (blocks begin at "
                              f"{self.t_lo[0]:g}..{self.t_lo[-1]:g})")
-        sub = object.__new__(TimeBlocks)
-        sub.index = [self.index[i] for i in keep]
-        sub.t_lo = [self.t_lo[i] for i in keep]
-        sub.t_hi = [self.t_hi[i] for i in keep]
-        sub._edges = self._edges
-        sub._sums, sub._contact, sub._force = self._sums[keep], self._contact[keep], self._force[keep]
-        sub._counts = self._counts[keep]
-        return sub
+        return self.take(keep)
 
     def profile(self, weights=None) -> pd.DataFrame:
         """The profile of the blocks merged with ``weights`` (default: all once), as

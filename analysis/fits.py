@@ -215,7 +215,9 @@ def fit_transport(runs: pd.DataFrame, group: tuple[str, ...] = ("s", "v_s"), n_b
     """Per group of fixed (s, v_s, ...): tau_t and V of Eq. M1a from the Q(tau) of its sustained runs.
 
     Runs count by :func:`sustained_transport`. The fit weighs Q by Q_err (absolute); errors are half the 16-84
-    percentile range of fits to replicates that redraw each run's Q within its error. tau_t is bounded to
+    percentile range of fits to replicates that redraw each run's Q within its error, times sqrt(chi2/dof) of the
+    fit where that exceeds 1 (the runs scatter about Eq. M1a by more than their errors: single-run Q errors miss
+    the part of Q that differs between seeds, docs/validation.md; ``chi2_dof`` is in the table). tau_t is bounded to
     [0, the group's smallest tau), V to > 0; a parameter at a bound or with an error above its value makes the
     group's ``status`` "not constrained: ...".
 
@@ -223,7 +225,7 @@ def fit_transport(runs: pd.DataFrame, group: tuple[str, ...] = ("s", "v_s"), n_b
     -------
     (fits, collapse)
         fits: one row per group with nruns, n_dropped (runs without sustained transport), tau_t, V and errors,
-        V_pred = 1.6 s^(1/3) (Eq. M1b), V_over_pred and its error, status. collapse: one row per counted run with
+        chi2_dof (NaN without Q errors or with 2 runs or fewer), V_pred = 1.6 s^(1/3) (Eq. M1b), V_over_pred and its error, status. collapse: one row per counted run with
         x = 1.6 s^(1/3), y = Q / ((tau - tau_t)[1 + 7.6 (tau - tau_t)]) and y_err.
     """
     for c in ("tau", "Q", *group):
@@ -241,7 +243,7 @@ def fit_transport(runs: pd.DataFrame, group: tuple[str, ...] = ("s", "v_s"), n_b
         rec = dict(zip(group, key))
         rec.update(nruns=int(len(g)), n_dropped=int(len(g_all) - len(g)))
         if len(g) < 3:
-            rec.update(tau_t=np.nan, tau_t_err=np.nan, V=np.nan, V_err=np.nan,
+            rec.update(tau_t=np.nan, tau_t_err=np.nan, V=np.nan, V_err=np.nan, chi2_dof=np.nan,
                        status=f"not fitted: {len(g)} runs with sustained transport (3 needed)")
         else:
             bounds = ([0.0, 0.0], [tau.min(), np.inf])
@@ -260,8 +262,11 @@ def fit_transport(runs: pd.DataFrame, group: tuple[str, ...] = ("s", "v_s"), n_b
                 except (RuntimeError, ValueError):
                     continue
             reps = np.array(reps).reshape(-1, 2)
-            err = [_spread(reps[:, 0]), _spread(reps[:, 1])]
-            rec.update(tau_t=float(popt[0]), tau_t_err=err[0], V=float(popt[1]), V_err=err[1],
+            chi2 = (float(np.sum(((Q - paper.transport_law(tau, *popt)) / sig) ** 2) / (len(g) - 2))
+                    if sig is not None else np.nan)
+            birge = np.sqrt(chi2) if chi2 > 1 else 1.0
+            err = [birge * _spread(reps[:, 0]), birge * _spread(reps[:, 1])]
+            rec.update(tau_t=float(popt[0]), tau_t_err=err[0], V=float(popt[1]), V_err=err[1], chi2_dof=chi2,
                        status=_constraint(("tau_t", "V"), popt, err, *bounds))
         s = float(rec.get("s", np.nan))
         rec["V_pred"] = float(paper.transport_velocity(s))  # Eq. M1b

@@ -6,9 +6,14 @@ same observables over independent seeds.
 Each seed: the smoke scene (s = 2000, tau = 0.05, Delta_x = 100, ~1,040 grains) run for 600 time units with in-situ
 profiles in time blocks from t = 60, its own bed and launch; two runs at a time; each run analysed as the workflow
 does (`aeolian analyze run`: the run record's steady window and Q error, the block bootstrap of the bed observables).
-Per observable: the seeds' mean, their scatter (standard deviation), the root mean square of the quoted errors, and
-the ratio quoted / scatter, which is 1 for true errors (a ratio within [1/1.5, 1.5] passes; with 8 seeds the scatter
-itself is uncertain by ~25%). Writes DIR/calibrate_errors.json with every run, the table and the provenance.
+Per observable: the seeds' mean, their scatter (standard deviation), the root mean square of the quoted errors and
+the ratio quoted / scatter; and, since the runs' errors differ (a run with a shorter steady window has a larger one,
+which dominates an rms), the pulls: chi2/dof of the seeds about their weighted mean with their own errors, and
+``error_factor`` = 1 / sqrt(chi2/dof), the factor by which the quoted errors would have to be divided to explain the
+scatter. Both are 1 for true errors (within [1/1.5, 1.5] passes; with 8 seeds either is uncertain by ~25%). Writes
+DIR/calibrate_errors.json with every run, the table and the provenance.
+
+    .venv/bin/python benchmarks/calibrate_errors.py --table JSON    # the table of an existing JSON, no runs
 """
 
 from __future__ import annotations
@@ -58,10 +63,22 @@ def table(rows: list[dict]) -> list[dict]:
         ok = np.isfinite(v) & np.isfinite(e)
         scatter = float(v[ok].std(ddof=1)) if ok.sum() > 1 else float("nan")
         quoted = float(np.sqrt(np.mean(e[ok] ** 2))) if ok.any() else float("nan")
+        w = 1.0 / e[ok] ** 2
+        chi2 = float(np.sum(w * (v[ok] - np.sum(w * v[ok]) / np.sum(w)) ** 2) / (ok.sum() - 1)) if ok.sum() > 1 \
+            else float("nan")
         out.append({"observable": k, "runs": int(ok.sum()), "mean": float(v[ok].mean()) if ok.any() else np.nan,
                     "scatter": scatter, "quoted_rms": quoted, "quoted_over_scatter": quoted / scatter
-                    if scatter > 0 else float("nan")})
+                    if scatter > 0 else float("nan"), "chi2_dof": chi2,
+                    "error_factor": 1.0 / np.sqrt(chi2) if chi2 > 0 else float("nan")})
     return out
+
+
+def print_table(tab: list[dict]) -> None:
+    print("| observable | runs | mean | seed scatter | quoted error (rms) | quoted / scatter | chi2/dof | error factor |\n"
+          "|---|---|---|---|---|---|---|---|")
+    for r in tab:
+        print(f"| {r['observable']} | {r['runs']} | {r['mean']:.4g} | {r['scatter']:.3g} | {r['quoted_rms']:.3g} | "
+              f"{r['quoted_over_scatter']:.2f} | {r['chi2_dof']:.2f} | {r['error_factor']:.2f} |")
 
 
 def main(argv=None) -> int:
@@ -70,7 +87,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="results/validation/errors")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (each is one engine process on one core)")
+    ap.add_argument("--table", metavar="JSON", help="recompute the table of an existing calibrate_errors.json (no runs)")
     args = ap.parse_args(argv)
+    if args.table:
+        meta = json.loads(Path(args.table).read_text())
+        meta["table"] = table(meta["runs"])
+        Path(args.table).write_text(json.dumps(meta, indent=1))
+        print_table(meta["table"])
+        return 0
     root = Path(args.out)
     root.mkdir(parents=True, exist_ok=True)
     t0, load0 = time.monotonic(), os.getloadavg()[0]
@@ -82,10 +106,7 @@ def main(argv=None) -> int:
             "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
             "runs": rows, "table": tab}
     (root / "calibrate_errors.json").write_text(json.dumps(meta, indent=1))
-    print("| observable | runs | mean | seed scatter | quoted error (rms) | quoted / scatter |\n|---|---|---|---|---|---|")
-    for r in tab:
-        print(f"| {r['observable']} | {r['runs']} | {r['mean']:.4g} | {r['scatter']:.3g} | {r['quoted_rms']:.3g} | "
-              f"{r['quoted_over_scatter']:.2f} |")
+    print_table(tab)
     return 0
 
 

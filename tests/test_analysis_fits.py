@@ -119,6 +119,26 @@ def test_eq_m1_transport_law_recovered_and_collapsed():
     assert np.allclose(collapse["y"] / collapse["x"], 1, atol=0.05)  # Q/((tau-tau_t)[1+7.6(tau-tau_t)]) = 1.6 s^1/3
 
 
+def test_eq_m1_errors_grow_when_the_runs_scatter_more_than_their_errors():
+    """Q scattered by 5% about Eq. M1a but quoting 1% (a between-seed part the runs cannot see): chi2/dof ~ 25,
+    and the errors, scaled by sqrt(chi2/dof), cover the truth as a standard error should (|pull| < 2 in about 95%
+    of the realisations)."""
+    tau_t, s = 0.005, 2000.0
+    V = 1.6 * s ** (1 / 3)
+    tau = np.linspace(2 * tau_t, 10 * tau_t, 8)
+    pulls, chi2 = [], []
+    for seed in range(40):
+        rng = np.random.default_rng(100 + seed)
+        Q = transport_law(tau, tau_t, V) * (1 + 0.05 * rng.normal(size=tau.size))
+        fits, _ = fit_transport(pd.DataFrame(dict(s=s, v_s=30.0, tau=tau, Q=Q, Q_err=0.01 * Q)), ("s", "v_s"),
+                                n_boot=100, seed=seed)
+        f = fits.iloc[0]
+        pulls.append((f["V"] - V) / f["V_err"])
+        chi2.append(f["chi2_dof"])
+    assert 10 < np.median(chi2) < 60
+    assert np.mean(np.abs(pulls) < 2) >= 0.85
+
+
 def test_rheology_fit_recovers_a_power_law_and_reads_profiles():
     rng = np.random.default_rng(8)
     A, alpha, beta = 0.25, 0.12, 0.3

@@ -234,3 +234,21 @@ def test_time_blocks_since_keeps_the_steady_window():
         steady.since(steady.t_hi[-1] + 1.0)
     obs = bed_observables(steady.profile(), steady, skin_window=SKIN, n_boot=60)
     assert abs(obs["z_bed"] - truth["z_bed"]) < 3 * obs["z_bed_err"]
+
+
+def test_time_blocks_take_splits_without_losing_a_frame():
+    """TimeBlocks.take (the halves of benchmarks/check_halves.py): each half's profile is the whole's with the other
+    half weighted 0, the halves hold every frame, and the parent is not changed by its parts."""
+    rng = np.random.default_rng(12)
+    _, blocks, _ = synthetic_run(rng, 9.0)
+    n, whole = len(blocks), blocks.profile()
+    first, second = blocks.take(range(n // 2)), blocks.take(range(n // 2, n))
+    assert len(first) + len(second) == n and first.t_hi[-1] <= second.t_lo[0]
+    for part, w in ((first, np.r_[np.ones(n // 2), np.zeros(n - n // 2)]),
+                    (second, np.r_[np.zeros(n // 2), np.ones(n - n // 2)])):
+        pd.testing.assert_frame_equal(part.profile().fillna(-1), blocks.profile(w).fillna(-1), rtol=1e-12)
+    assert not whole.equals(first.profile())
+    frames = [int(b._counts[:, 0].sum()) for b in (first, second)]
+    assert sum(frames) == int(blocks._counts[:, 0].sum()) and len(blocks) == n
+    with pytest.raises(ValueError, match="no block selected"):
+        blocks.take([])
