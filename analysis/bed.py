@@ -77,6 +77,21 @@ def dense_bed_top(prof: pd.DataFrame, fraction: float = DENSE_FRACTION) -> float
     return float(z[np.nonzero(phi >= fraction * phi_b)[0].max()])
 
 
+def bed_level(prof: pd.DataFrame, fraction: float = DENSE_FRACTION) -> float:
+    """Height (d) of the bed level: where phi, averaged over 1 d, last falls through ``fraction`` of its largest
+    value, interpolated linearly between the bins (so it moves smoothly with the bed, unlike :func:`dense_bed_top`,
+    a bin, or the maximum of Eq. S10)."""
+    z, dz = _uniform(prof)
+    phi = uniform_filter1d(np.nan_to_num(prof["phi"].to_numpy(float)), _odd_bins(1.0, dz), mode="nearest")
+    level = fraction * float(np.max(phi))
+    if not level > 0:
+        raise ValueError("profile holds no grains")
+    k = int(np.nonzero(phi >= level)[0].max())
+    if k + 1 >= z.size:
+        return float(z[k])
+    return float(z[k] + dz * (phi[k] - level) / (phi[k] - phi[k + 1]))
+
+
 def bed_surface_region(prof: pd.DataFrame, below: float = SEARCH_BELOW, above: float = SEARCH_ABOVE) -> tuple:
     """Heights (lo, hi) in which Eq. S10 is searched: from ``below`` d under to ``above`` d over the dense-bed top
     (:func:`dense_bed_top`). The rebound height lies where the packed bed gives way to the saltation layer; higher

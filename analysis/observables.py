@@ -12,12 +12,14 @@ import pandas as pd
 
 from aeolian import paper
 
-from .bed import (SKIN_WINDOW, bed_surface, bed_surface_region, skin_depth, surface_stress, value_at,
+from .bed import (SKIN_WINDOW, bed_level, bed_surface, bed_surface_region, skin_depth, surface_stress, value_at,
                   with_bed_frame)
 from .bootstrap import N_BOOT, TimeBlocks, block_bootstrap, moving_block_weights
 
 #: the tail of the steady window whose mean transport rate tells whether transport died out
 TAIL_FRACTION = 0.2
+#: the drift (in errors) of the bed level between the halves of a window above which the bed is not steady
+DRIFT_PULL = 3.0
 
 
 def block_length(tau_int: float, block_time: float) -> int:
@@ -73,7 +75,35 @@ def bed_observables(prof: pd.DataFrame, blocks: TimeBlocks | None = None, *, ski
     out.update({f"{k}_err": boot[f"{k}_err"] for k in central})
     out.update(n_blocks=boot["n_blocks"], block_length=boot["block_length"], boot_ok=boot["boot_ok"],
                errors=f"block bootstrap over {boot['n_blocks']} time blocks, {L} per draw, {n_boot} replicates")
+    out.update(bed_drift(blocks, L))
     return out
+
+
+def bed_drift(blocks: TimeBlocks, block_length: int = 1) -> dict:
+    """Does the bed move over the window? A drift test on the bed level of each time block.
+
+    The record finds the steady state on Q(t) (MSER-5); the bed can still move after Q has settled (it dilates
+    near the threshold and erodes in a strong wind, slower than Q relaxes). The bed level of a block is
+    :func:`analysis.bed.bed_level` (smooth in the data, unlike the maximum of Eq. S10, so one block gives it); the
+    drift is the mean level of the second half of the blocks minus that of the first, its error from the scatter
+    of the levels within each half (the drift itself does not enter it), times sqrt(block_length) for the
+    correlation of neighbouring blocks. Returns ``bed_level_drift``, ``bed_level_drift_err``,
+    ``bed_level_drift_pull``, ``bed_steady`` (|pull| <= :data:`DRIFT_PULL`) and ``bed_drift`` (what moved, or
+    ""); empty with fewer than 6 blocks.
+    """
+    n = len(blocks)
+    if n < 6:
+        return {}
+    levels = np.array([bed_level(blocks.take([i]).profile()) for i in range(n)])
+    first, second = levels[: n // 2], levels[n // 2:]
+    drift = float(second.mean() - first.mean())
+    err = float(np.sqrt(max(block_length, 1) * (first.var(ddof=1) / first.size + second.var(ddof=1) / second.size)))
+    pull = drift / err if err > 0 else float("nan")
+    steady = not abs(pull) > DRIFT_PULL
+    return {"bed_level_drift": drift, "bed_level_drift_err": err, "bed_level_drift_pull": pull,
+            "bed_steady": steady,
+            "bed_drift": "" if steady else (f"the bed level moved by {drift:+.3g} ± {err:.2g} d between the halves "
+                                            f"of the window ({pull:+.1f} errors)")}
 
 
 def read_blocks(path) -> TimeBlocks | None:

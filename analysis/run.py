@@ -122,6 +122,9 @@ def summarize_run(rundir: str | os.PathLike, start_fraction: float | None = None
             out.update(bed_observables(prof, blocks, skin_window=skin_window,
                                        tau_int=out.get("Q", {}).get("tau_int", math.nan)))
             bed = with_bed_frame(prof, out["z_bed"])
+            if out.get("bed_steady") is False:
+                report.append(f"bed not steady: {out['bed_drift']}; the bed observables are means over a moving "
+                              f"bed (a longer run, or a later outputs.profiles.start)")
         except ValueError as exc:
             report.append(f"no bed surface: {exc}")
         out["profile_source"] = src

@@ -20,7 +20,7 @@ from aeolian.profiles import BLOCK_COLUMNS, PROFILE_COLUMNS, ProfileAccumulator,
 from analysis.bed import bed_surface, bed_surface_region, skin_depth, with_bed_frame
 from analysis.bootstrap import TimeBlocks, block_bootstrap
 from analysis.fits import fit_splash
-from analysis.observables import bed_observables, focal_observables
+from analysis.observables import bed_drift, bed_observables, focal_observables
 
 DZ, LX, V_GRAIN = 0.25, 60.0, np.pi / 6
 LAM, PHI_F, PHI_B = 0.72, 0.1, 0.58
@@ -65,20 +65,21 @@ def drag_density(zeta, taug0):
     return scale / h * np.exp(-(zeta + 2.0) / h) * (zeta > -2.0)
 
 
-def synthetic_run(rng, z_ref, slope=1.5, taug0=0.05, n_blocks=N_BLOCKS, noise=1.0):
-    """(profile, TimeBlocks, truth) of one synthetic run whose bed reference height is z_ref (absolute)."""
+def synthetic_run(rng, z_ref, slope=1.5, taug0=0.05, n_blocks=N_BLOCKS, noise=1.0, drift=0.0):
+    """(profile, TimeBlocks, truth) of one synthetic run whose bed reference height is z_ref (absolute); with
+    ``drift`` the bed moves linearly by that much from the first block to the last (truth: the middle)."""
     edges = uniform_edges(0.0, 30.0, DZ)
     z = 0.5 * (edges[:-1] + edges[1:])
-    zeta = z - z_ref
-    vx, pgk = physics(zeta)
-    phi = phi_profile(zeta, slope)
-    n = phi * LX * DZ / V_GRAIN  # grains per bin per frame
-    txx = 0.03 + 2.0 * vx**2  # <c_x^2> ~ 2 <v_x>^2 in the hop layer, as measured
-    fx = drag_density(zeta, taug0)
     n_frames = 100
-    nind = np.where(zeta < 0, N_BED, N_AIR) / n_blocks  # independent frames per block
     parts = []
     for b in range(n_blocks):
+        zeta = z - z_ref - drift * (b / max(n_blocks - 1, 1) - 0.5)
+        vx, pgk = physics(zeta)
+        phi = phi_profile(zeta, slope)
+        n = phi * LX * DZ / V_GRAIN  # grains per bin per frame
+        txx = 0.03 + 2.0 * vx**2  # <c_x^2> ~ 2 <v_x>^2 in the hop layer, as measured
+        fx = drag_density(zeta, taug0)
+        nind = np.where(zeta < 0, N_BED, N_AIR) / n_blocks  # independent frames per block
         amp = 1 + noise * Q_BLOCK_SCATTER * rng.normal()
         sig = noise * np.sqrt(txx / np.maximum(n * nind, 1e-9))
         vb = amp * vx + sig * rng.normal(size=z.size)
@@ -234,6 +235,22 @@ def test_time_blocks_since_keeps_the_steady_window():
         steady.since(steady.t_hi[-1] + 1.0)
     obs = bed_observables(steady.profile(), steady, skin_window=SKIN, n_boot=60)
     assert abs(obs["z_bed"] - truth["z_bed"]) < 3 * obs["z_bed_err"]
+
+
+def test_a_moving_bed_is_flagged_and_a_steady_one_is_not():
+    """bed_drift: a bed that rises by 0.5 d over the window is not steady (the halves' levels sit 0.25 d apart);
+    over twenty steady runs the drift pull is a standardised difference (rms within [0.6, 1.5]) and none is flagged
+    but by chance (a 3-sigma bound: at most one)."""
+    _, moving, _ = synthetic_run(np.random.default_rng(21), 9.0, drift=0.5)
+    obs = bed_observables(moving.profile(), moving, skin_window=SKIN, n_boot=20)
+    assert obs["bed_steady"] is False and "the bed level moved by +" in obs["bed_drift"]
+    assert obs["bed_level_drift"] == pytest.approx(0.25 * N_BLOCKS / (N_BLOCKS - 1), abs=3 * obs["bed_level_drift_err"])
+    pulls = []
+    for seed in range(20):
+        _, steady, _ = synthetic_run(np.random.default_rng(300 + seed), 9.0)
+        pulls.append(bed_drift(steady)["bed_level_drift_pull"])
+    pulls = np.array(pulls)
+    assert 0.6 < np.sqrt(np.mean(pulls**2)) < 1.5 and np.sum(np.abs(pulls) > 3) <= 1
 
 
 def test_time_blocks_take_splits_without_losing_a_frame():

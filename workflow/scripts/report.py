@@ -166,7 +166,7 @@ def budget_lines(rundirs: list[str]) -> list[str]:
 def run_status_lines(rundirs: list[str]) -> list[str]:
     """Lines of the report on the DEM runs' own statuses (aeolian.dem.record): every run whose status is not ok
     (window empty, too few samples, not steady) with its message, and every run's warnings (top contact, profile
-    window before the steady state)."""
+    window before the steady state, a bed that moves over the window)."""
     bad, warned = [], []
     for d in rundirs:
         record = RunRecord(d)
@@ -178,7 +178,10 @@ def run_status_lines(rundirs: list[str]) -> list[str]:
         if status != OK:
             bad.append(f"- `{record.path.name}`: **{status}**: {message}")
         analysis = record.path / "analysis.json"
-        source = json.loads(analysis.read_text()).get("profile_source", "") if analysis.exists() else ""
+        ana = json.loads(analysis.read_text()) if analysis.exists() else {}
+        source = ana.get("profile_source", "")
+        if ana.get("bed_steady") is False:  # the analysis' drift test on the bed level (analysis.observables)
+            warned.append(f"- `{record.path.name}`: bed not steady over the window: {ana.get('bed_drift', '')}")
         for w in summary.get("warnings", []):
             if w.startswith("profile window") and "steady window" in source:
                 w += f" (the analysis used the {source.split(', ', 1)[-1]}: resolved)"
@@ -201,13 +204,14 @@ def calibration_lines(path: Path) -> list[str]:
         return []
     cal = json.loads(path.read_text())
     rows = [f"| {r['observable']} | {r['runs']} | {fmt(r['scatter'])} | {fmt(r['quoted_rms'])} | "
-            f"{r['quoted_over_scatter']:.2f} |" for r in cal["table"]]
+            f"{fmt(r.get('error_factor'))} |" for r in cal["table"]]
     return ["", f"Errors of single runs (block bootstrap over time) against the scatter over {cal['table'][0]['runs']} "
             f"seeds of one scene (the smoke scene over 600 time units: `{cal['command']}`, commit {cal['commit']}; docs/validation.md, \"Error bars "
-            "against seed scatter\"). A ratio below 1 means a single run's error understates how much another seed "
+            "against seed scatter\"). The error factor, 1/sqrt(chi2/dof) of the seeds about their weighted mean with "
+            "their own errors, is 1 for true errors; below 1 a single run's error understates how much another seed "
             "differs (for Q, a part of Q differs between seeds over the whole run, a slow mode or the bed itself, "
-            "which no error of one run can see); above 1, that it overstates it.", "",
-            "| observable | seeds | seed scatter | quoted error (rms) | quoted / scatter |", "|---|---|---|---|---|",
+            "which no error of one run can see), above 1 it overstates it.", "",
+            "| observable | seeds | seed scatter | quoted error (rms) | error factor |", "|---|---|---|---|---|",
             *rows, ""]
 
 
