@@ -42,11 +42,11 @@ def _err(key: str, value: Any, fix: str) -> ValueError:
     return ValueError(f"scene key '{key}' = {value!r}: {fix}")
 
 
-@functools.lru_cache(maxsize=64)
-def hertz_restitution(kn: float, m_eff: float, r_eff: float, gamma_n: float, speed: float = 1.0) -> float:
-    """Normal restitution of the engines' Hertz law, m_eff x'' = -sqrt(R_eff x) (k_n x + m_eff gamma_n x'), for
-    an impact at `speed`: the rebound speed when the overlap x returns to zero (attractive force allowed, as in
-    both engines)."""
+@functools.lru_cache(maxsize=256)
+def hertz_collision(kn: float, m_eff: float, r_eff: float, gamma_n: float, speed: float = 1.0) -> tuple[float, float]:
+    """Head-on collision of the engines' Hertz law, m_eff x'' = -sqrt(R_eff x) (k_n x + m_eff gamma_n x'), at impact
+    speed `speed`: (normal restitution, contact duration), the rebound speed and the time when the overlap x
+    returns to zero (attractive force allowed, as in both engines)."""
     from scipy.integrate import solve_ivp
 
     def rhs(_t, y):
@@ -58,7 +58,14 @@ def hertz_restitution(kn: float, m_eff: float, r_eff: float, gamma_n: float, spe
     t_scale = 2.87 * (m_eff**2 / (r_eff * (0.75 * kn) ** 2 * speed)) ** 0.2  # the elastic contact time
     sol = solve_ivp(rhs, (0.0, 50 * t_scale), [0.0, speed], events=separated, rtol=1e-10, atol=1e-13,
                     max_step=t_scale / 200)
-    return -float(sol.y_events[0][0][1]) / speed if sol.t_events[0].size else 0.0
+    if not sol.t_events[0].size:
+        return 0.0, math.inf
+    return -float(sol.y_events[0][0][1]) / speed, float(sol.t_events[0][0])
+
+
+def hertz_restitution(kn: float, m_eff: float, r_eff: float, gamma_n: float, speed: float = 1.0) -> float:
+    """Normal restitution of the engines' Hertz law at impact `speed` (:func:`hertz_collision`)."""
+    return hertz_collision(kn, m_eff, r_eff, gamma_n, speed)[0]
 
 
 @functools.lru_cache(maxsize=64)
