@@ -361,19 +361,22 @@ def tabulate(out: Path, raw: Path, impacts: int, meta: dict) -> None:
     # -- cost
     L += ["## Cost", "",
           "Bare engine on the smoke bed (1,040 grains, launch start, no wind, 3 time units), CPU seconds of the "
-          "engine process; the cost per simulated time unit of any (t_c, dt) is N / (dt x particle-steps per s), "
-          "since a step costs the same at every dt (compare the rows).", "",
+          "engine process, one run per row on a machine shared with other jobs (the `load` column: the 1-minute "
+          "load average at the end of the run).", "",
           "| engine | law | t_c | dt/t_c | particle-steps/s | CPU s per time unit | contact times per CPU s | load |",
           "|---|---|---|---|---|---|---|---|"]
     for _, r in cost.iterrows():
         L.append(f"| {r.engine} | {r.law} | {r.t_c:g} | {frac_label(r.frac)} | {r.ps_per_s:.3g} | "
                  f"{r.cpu_per_time_unit:.3g} | {r.contact_times_per_s:.3g} | {r.load:.1f} |")
     if len(cost):
-        ps = cost.groupby("engine").ps_per_s.median()
-        L += ["", "Cost of every (t_c, dt) relative to the default numerics (t_c = 0.03, dt = t_c/20), 1/dt: "
-              + ", ".join(f"t_c = {t:g}: " + " ".join(f"{frac_label(f)} {(0.03 / 20) / (f * t):.2g}x"
-                                                       for f in (*FRACTIONS, REF_FRAC)) for t in T_CS) + ".",
-              "Median particle-steps per CPU second: " + ", ".join(f"{e} {v:.3g}" for e, v in ps.items()) + "."]
+        L += ["", "A step is not equally expensive at every dt: the grains move further per step, so the neighbour "
+              "lists are rebuilt more often. Measured cost per simulated time unit of dt = t_c/10 against t_c/20 "
+              "(t_c = 0.03, Hooke): " + ", ".join(
+                  f"{e} {g[g.frac == 1 / 10].cpu_per_time_unit.iloc[0] / g[g.frac == 1 / 20].cpu_per_time_unit.iloc[0]:.2f}x"
+                  for e, g in cost[(cost.law == "hooke") & (cost.t_c == 0.03)].groupby("engine")
+                  if (g.frac == 1 / 10).any() and (g.frac == 1 / 20).any())
+              + " (1/dt alone would give 0.5x). The `rel. cost` columns below are 1/dt relative to the default "
+              "numerics (t_c = 0.03, dt = t_c/20): they overstate what a coarser step saves by that much."]
     # -- collisions
     if len(errs):
         ok = errs[errs.get("failed", pd.Series(False, index=errs.index)).fillna(False) != True]  # noqa: E712
@@ -450,25 +453,36 @@ def tabulate(out: Path, raw: Path, impacts: int, meta: dict) -> None:
               f"Ejecta: bed grains rising {A.EJECT_RISE} d above the bed's highest centre faster than "
               f"sqrt(2 g d); displaced: bed grains {A.DISPLACED} d or more from their start after 1 time unit. "
               "Each cell: mean paired difference relative to the reference's mean ± its standard error."]
+        def splash_rows(g, ref_name):
+            rows = []
+            for t in T_CS:
+                for frac in fr_order:
+                    r = g[(g.t_c == t) & (g.frac == frac)]
+                    if r.empty:
+                        continue
+                    r = r.iloc[0].to_dict()
+                    cost_rel = (0.03 / 20) / (eval(frac.replace("1/", "1.0/")) * t)
+                    if isinstance(r.get("failed"), str):
+                        rows.append(f"| {t:g} | {frac} | {cost_rel:.2g} | failed: {r['failed'][:60]} | | | | | |")
+                        continue
+                    rows.append(f"| {t:g} | {frac} | {cost_rel:.2g} | " + " | ".join(
+                        _pm(r, ref_name, m) for m in A.SPLASH_MEASURES)
+                        + f" | {_allows(r, ref_name, 'ejecta', TOL_SPLASH)} |")
+            return rows
+        head = ["| t_c | dt/t_c | rel. cost | rebound speed | rebound angle | ejecta | ejecta speed | displaced | "
+                f"ejecta within {100 * TOL_SPLASH:g}% |", "|---|---|---|---|---|---|---|---|---|"]
         for ref_name, title in (("stiff", "against the stiff fine reference (t_c = 0.01, dt = t_c/80)"),
                                 ("own", "against the same t_c at dt = t_c/80 (the step's error alone)")):
             for (engine, law), g in sp.groupby(["engine", "law"]):
-                L += ["", f"### {engine}, {law}: {title}", "",
-                      "| t_c | dt/t_c | rel. cost | rebound speed | rebound angle | ejecta | ejecta speed | displaced | "
-                      f"ejecta within {100 * TOL_SPLASH:g}% |", "|---|---|---|---|---|---|---|---|---|"]
-                for t in T_CS:
-                    for frac in fr_order:
-                        r = g[(g.t_c == t) & (g.frac == frac)]
-                        if r.empty:
-                            continue
-                        r = r.iloc[0].to_dict()
-                        f = eval(frac.replace("1/", "1.0/"))
-                        cost_rel = (0.03 / 20) / (f * t)
-                        if isinstance(r.get("failed"), str):
-                            L.append(f"| {t:g} | {frac} | {cost_rel:.2g} | failed: {r['failed'][:60]} | | | | | |")
-                            continue
-                        L.append(f"| {t:g} | {frac} | {cost_rel:.2g} | " + " | ".join(
-                            _pm(r, ref_name, m) for m in A.SPLASH_MEASURES) + f" | {_allows(r, ref_name, 'ejecta', TOL_SPLASH)} |")
+                L += ["", f"### {engine}, {law}: {title}", "", *head, *splash_rows(g, ref_name)]
+        others = sorted({int(f.stem.rsplit("-n", 1)[1]) for f in raw.glob("splash-*-n*.json")} - {impacts})
+        for n in others:
+            spn = splash_table(raw, n)
+            for ref_name, title in (("stiff", "against t_c = 0.01 at t_c/80"), ("own", "against the same t_c at t_c/80")):
+                for (engine, law), g in spn.groupby(["engine", "law"]):
+                    if f"{ref_name}_ejecta_diff" in g and g[f"{ref_name}_ejecta_diff"].notna().any():
+                        L += ["", f"### {engine}, {law}, {n} impact points: {title}", "", *head,
+                              *splash_rows(g, ref_name)]
         bedinfo = json.loads((raw / "splash-bed.json").read_text())
         before, after = sorted(probes.read_bed(Path(bedinfo["source"]) / "bed.data")), bedinfo["bed"]
         z0, z1 = np.sort([b[4] for b in before]), np.sort([b[4] for b in after])
@@ -487,9 +501,10 @@ def tabulate(out: Path, raw: Path, impacts: int, meta: dict) -> None:
                 for _, r in ref_rows.iterrows())]
         # Pareto front of cost against the splash's ejecta error and the collisions' e_n error
         L += ["", "## Pareto front (cost against error)", "",
-              "Cost relative to the default numerics (1/dt); error: |mean paired ejecta difference| + 2 standard "
-              "errors against the stiff fine reference (splash), the largest e_n and e_t step error at v <= 30 "
-              "(collisions). Points on the front, cheapest first:", ""]
+              "Cost relative to the default numerics (1/dt); error against the stiff fine reference (t_c = 0.01, "
+              "dt = t_c/80), the step's and the softness' together: |mean paired ejecta difference| + 2 standard "
+              "errors (splash), the largest |dv_n|, |dv_t| at v <= 30 (collisions). Points on the front, cheapest "
+              "first (a point is on it when every cheaper point has a larger error):", ""]
         for (engine, law), g in sp.groupby(["engine", "law"]):
             pts = []
             for _, r in g.iterrows():
@@ -511,8 +526,7 @@ def tabulate(out: Path, raw: Path, impacts: int, meta: dict) -> None:
                 e = max(r.e_n_max_slow, r.e_t_max_slow)
                 pts.append(((0.03 / 20) / (f * r.t_c), e, f"t_c={r.t_c:g} {r.frac} ({(0.03 / 20) / (f * r.t_c):.2g}x, "
                                                           f"{100 * e:.1f}%)"))
-            L.append(f"- collisions, largest |dv_n|, |dv_t| at v <= 30 against t_c = 0.01 at t_c/80 (the step's and "
-                     f"the softness' error), {engine} {law}: " + ", ".join(pareto(pts)))
+            L.append(f"- collisions, {engine} {law}: " + ", ".join(pareto(pts)))
     (out / "accuracy.md").write_text("\n".join(L) + "\n")
     summary = {"meta": meta, "collision_step_errors": errs.to_dict("records"),
                "collision_total_errors": collision_errors(df, stiff=True).to_dict("records") if len(df) else [],
