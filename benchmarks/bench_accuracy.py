@@ -34,6 +34,7 @@ The committed table was made with the default run plus `--parts splash --laws ho
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import platform
@@ -139,28 +140,33 @@ def run_splash(raw: Path, engines, laws, impacts: int, t_cs=T_CS) -> None:
                           + (" FAILED" if "failed" in data else ""), flush=True)
 
 
-def run_cost(raw: Path, engines) -> None:
+def run_cost(raw: Path, engines, repeat: int = 1) -> None:
+    """Each point of COST_POINTS measured until it has `repeat` runs (the table takes their median)."""
     f = raw / "cost.json"
     rows = json.loads(f.read_text()) if f.exists() else []
-    done = {(r["engine"], r["law"], r["t_c"], r["frac"]) for r in rows}
+    runs: dict = {}
+    for r in rows:
+        k = (r["engine"], r["law"], r["t_c"], r["frac"])
+        runs[k] = runs.get(k, 0) + 1
     from aeolian.dem.bed import prepare_bed
 
     scene = resolve("smoke")
     bed = probes.read_bed(prepare_bed(scene, "lammps", raw / "beds") / "bed.data")
-    for engine in engines:
-        for law, t_c, frac in COST_POINTS:
-            if (engine, law, t_c, frac) in done:
-                continue
-            dt = frac * t_c
-            nsteps = int(round(3.0 / dt))  # 3 time units: the launched grains hop, land and splash
-            r = run_in_process(engine, A.cost_child, A.numerics(scene, law, t_c).with_overrides(
-                ["initial.condition=launch"]).to_dict(), bed, dt, nsteps, timeout=1800)
-            r.update(engine=engine, law=law, t_c=t_c, frac=frac, dt=dt,
-                     load=float(open("/proc/loadavg").read().split()[0]))
-            rows.append(r)
-            print(f"cost {engine} {law} t_c={t_c} dt=t_c/{round(1 / frac)}: "
-                  f"{r['natoms'] * r['steps'] / r['cpu']:.3g} particle-steps/s", flush=True)
-            f.write_text(json.dumps(rows, indent=1))
+    # one round over every point after another: a changing load then spreads over all points alike
+    for _, engine, (law, t_c, frac) in itertools.product(range(repeat), engines, COST_POINTS):
+        if runs.get((engine, law, t_c, frac), 0) >= repeat:
+            continue
+        runs[(engine, law, t_c, frac)] = runs.get((engine, law, t_c, frac), 0) + 1
+        dt = frac * t_c
+        nsteps = int(round(3.0 / dt))  # 3 time units: the launched grains hop, land and splash
+        r = run_in_process(engine, A.cost_child, A.numerics(scene, law, t_c).with_overrides(
+            ["initial.condition=launch"]).to_dict(), bed, dt, nsteps, timeout=1800)
+        r.update(engine=engine, law=law, t_c=t_c, frac=frac, dt=dt,
+                 load=float(open("/proc/loadavg").read().split()[0]))
+        rows.append(r)
+        print(f"cost {engine} {law} t_c={t_c} dt=t_c/{round(1 / frac)}: "
+              f"{r['natoms'] * r['steps'] / r['cpu']:.3g} particle-steps/s", flush=True)
+        f.write_text(json.dumps(rows, indent=1))
 
 
 # ------------------------------------------------------------------------------------------------ tables
@@ -311,6 +317,9 @@ def cost_frame(raw: Path) -> pd.DataFrame:
         return pd.DataFrame()
     c = pd.DataFrame(json.loads(f.read_text()))
     c["ps_per_s"] = c.natoms * c.steps / c.cpu
+    c = c.groupby(["engine", "law", "t_c", "frac"], sort=False).agg(
+        natoms=("natoms", "first"), dt=("dt", "first"), runs=("ps_per_s", "size"), spread=("ps_per_s", lambda x: x.max() / x.min() - 1),
+        load=("load", "mean"), ps_per_s=("ps_per_s", "median")).reset_index()
     c["cpu_per_time_unit"] = c.natoms / (c.dt * c.ps_per_s)
     c["contact_times_per_s"] = c.ps_per_s / c.natoms * c.dt / c.t_c
     return c
@@ -367,13 +376,13 @@ def tabulate(out: Path, raw: Path, impacts: int, meta: dict) -> None:
     # -- cost
     L += ["## Cost", "",
           "Bare engine on the smoke bed (1,040 grains, launch start, no wind, 3 time units), CPU seconds of the "
-          "engine process, one run per row on a machine shared with other jobs (the `load` column: the 1-minute "
-          "load average at the end of the run).", "",
-          "| engine | law | t_c | dt/t_c | particle-steps/s | CPU s per time unit | contact times per CPU s | load |",
-          "|---|---|---|---|---|---|---|---|"]
+          "engine process, on a machine shared with other jobs (the load: the 1-minute load average at the end of "
+          "each run); the runs of all points alternate, the table gives their median.", "",
+          "| engine | law | t_c | dt/t_c | particle-steps/s (median) | runs | max/min - 1 | CPU s per time unit | "
+          "contact times per CPU s | mean load |", "|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in cost.iterrows():
-        L.append(f"| {r.engine} | {r.law} | {r.t_c:g} | {frac_label(r.frac)} | {r.ps_per_s:.3g} | "
-                 f"{r.cpu_per_time_unit:.3g} | {r.contact_times_per_s:.3g} | {r.load:.1f} |")
+        L.append(f"| {r.engine} | {r.law} | {r.t_c:g} | {frac_label(r.frac)} | {r.ps_per_s:.3g} | {r.runs} | "
+                 f"{_pct(r.spread, 0)} | {r.cpu_per_time_unit:.3g} | {r.contact_times_per_s:.3g} | {r.load:.1f} |")
     if len(cost):
         L += ["", "A step is not equally expensive at every dt: the grains move further per step, so the neighbour "
               "lists are rebuilt more often. Measured cost per simulated time unit of dt = t_c/10 against t_c/20 "
@@ -560,6 +569,7 @@ def main() -> None:
     ap.add_argument("--impacts", type=int, default=24)
     ap.add_argument("--parts", default="collisions,splash,cost")
     ap.add_argument("--splash-t-c", default=",".join(f"{t:g}" for t in T_CS), help="t_c values of the splash runs")
+    ap.add_argument("--cost-repeat", type=int, default=1, help="runs per cost point (the table: their median)")
     ap.add_argument("--tabulate", action="store_true", help="only write the tables from the cached results")
     args = ap.parse_args()
     out = Path(args.out)
@@ -573,7 +583,7 @@ def main() -> None:
         if "splash" in parts:
             run_splash(raw, engines, laws, args.impacts, [float(t) for t in args.splash_t_c.split(",")])
         if "cost" in parts:
-            run_cost(raw, engines)
+            run_cost(raw, engines, args.cost_repeat)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     meta = {"commit": commit, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": platform.node(),
             "impacts": args.impacts, "wall": time.perf_counter() - t0}
