@@ -28,7 +28,8 @@ writes the tables); the summary goes to OUT/accuracy.json and the generated repo
         [--parts collisions,splash,cost] [--tabulate]
 
 The committed table was made with the default run plus `--parts splash --laws hooke --engines lammps --impacts 72`
-(its extra section; --tabulate after them with the default --impacts 24 writes every section).
+(its extra sections) and `--parts cost --cost-repeat 3`; --tabulate after them with the default --impacts 24 writes
+every section.
 """
 
 from __future__ import annotations
