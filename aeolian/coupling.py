@@ -29,11 +29,20 @@ slower than 0.1 u*, bounded by the top of the slow packing (:func:`aeolian.kerne
 It also samples the diagnostics of the time series (Q, moving grains, glued-layer force, total drag, surface fluid
 stress) and guards against blow-ups (NaN, runaway speeds): the first failure is kept in :attr:`Coupler.failure`
 and the runner stops with it. Natural units: d = rho_p = g~ = 1; fluid density 1/s; stresses per bed area.
+
+Under MPI (``comm``: an mpi4py communicator of more than one rank, docs/mpi.md) each rank's coupler sees only its
+own grains: the drag goes to them alone, and what the wind needs from all grains is added across the ranks, in one
+Allreduce of a small array per wind solve (the fluid's side of the drag per edge and the grain volume per cell,
+from which z_b); every rank then takes the same wind step, so the wind stays identical on all of them. The series
+sums are reduced once per row, the blow-up guard's failure at the end of each run chunk; the fully rough closure's
+z_s, a per-call height, costs one more reduction (of its per-column extremes) per call. Without `comm`, or with
+one rank, nothing of this runs: the serial coupler is unchanged.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -58,7 +67,7 @@ class Coupler:
     the drag the fluid has collected since its last step, z_s and the counters.
     """
 
-    def __init__(self, scene: Scene, profiles=None):
+    def __init__(self, scene: Scene, profiles=None, comm=None):
         self.scene = scene
         self.s, self.tau, self.nu = scene.fluid.s, scene.fluid.tau, scene.nu
         self.law = scene.drag_triple
@@ -108,6 +117,19 @@ class Coupler:
         self.z_b = 0.0
         self.z_w = 0.0  # the bottom of the wind: mixing length, z_b - wall_depth on an edge; fully rough, z_s + z0
         self.wall_depth = scene.wind.wall_depth
+        # MPI: the communicator of the ranks (None: serial) and the per-call zmax of the local grains since the
+        # last row (a max over ranks per call, then the mean over calls as in the serial series)
+        self.comm = comm if comm is not None and comm.Get_size() > 1 else None
+        self._zmax_calls: list[float] = []
+        if self.comm is not None:
+            from mpi4py import MPI
+
+            self._MPI = MPI
+            self._col_buf = np.empty(2 * self._columns[2] * self._columns[3])
+            self._wind_buf = np.empty(self.edge_sums.size + nb)
+            self.reductions = 0  # wind-solve reductions so far (benchmarks)
+            self.reduction_seconds = 0.0  # their wall time on this rank, waiting for the slowest rank included
+            kernels.warm_up_ranks()
 
     @property
     def v_limit(self) -> float:
@@ -182,11 +204,21 @@ class Coupler:
         forces = np.empty((x.shape[0], 3)) if out is None else out
         if self.failure is not None:
             forces[:] = 0.0
+            if self.comm is not None:
+                self._idle_call()
             return forces
+        if self.comm is not None:  # this call's local zmax alone, for the max over ranks (pop_sample)
+            zsum, self._sums[5] = self._sums[5], 0.0
         finite, v2max = kernels.couple(x, v, radius, types, f, self._u, self._du, self._params, forces,
                                        self.edge_sums, self._sums)  # Eq. S1 drag; Eq. S5 sums
+        if self.comm is not None:
+            self._zmax_calls.append(float(self._sums[5]))
+            self._sums[5] = zsum
         if not finite or v2max > self._params[_V_LIMIT2]:  # the kernel zeroed the forces
             self._check(finite, v2max, engine)
+            if self.comm is not None:
+                self._zmax_calls.pop()
+                self._idle_call()
             return forces
         if v2max > self.v2max:
             self.v2max = v2max
@@ -199,7 +231,10 @@ class Coupler:
             self.profiles.add_frame(z, radius, v, fx=forces[:, 0], t=engine.step() * self.scene.dt)
         self.calls += 1
         if self.calls % self.wind_calls == 0:
-            self.set_bed_surface(z, radius)
+            if self.comm is None:
+                self.set_bed_surface(z, radius)
+            else:
+                self._reduce_for_wind(z, radius)
             self.update_wind()
             if self.profiles is not None and engine.step() >= self.profile_start_step:
                 self.wind_sums[0] += self._u
@@ -228,8 +263,64 @@ class Coupler:
 
     def surface_zs(self, x: np.ndarray, v: np.ndarray, radius: np.ndarray, types: np.ndarray) -> float:
         """Fully rough closure: the uppermost height below which every grain moves slower than 0.1 u*, bounded by
-        the top of the slow packing (kernels.rough_surface)."""
-        return kernels.rough_surface(x, v, radius, types, self._params[_V_MOVING2], *self._columns)
+        the top of the slow packing (kernels.rough_surface). Under MPI over all ranks' grains (collective)."""
+        if self.comm is None:
+            return kernels.rough_surface(x, v, radius, types, self._params[_V_MOVING2], *self._columns)
+        kernels.rough_columns(x, v, radius, types, self._params[_V_MOVING2], *self._columns, self._col_buf)
+        return self._column_mean()
+
+    # ---------------------------------------------------------------- MPI (self.comm set)
+    def _column_mean(self) -> float:
+        """z_s from this rank's column extremes in _col_buf, reduced (MAX) over the ranks."""
+        self.comm.Allreduce(self._MPI.IN_PLACE, self._col_buf, op=self._MPI.MAX)
+        return kernels.rough_column_mean(self._col_buf, self._col_buf.size // 2)
+
+    def _reduce_for_wind(self, z: np.ndarray, radius: np.ndarray) -> None:
+        """Before a wind step: the fluid's side of the drag (edge_sums) and the grain volume per cell (z_b) of all
+        ranks, in one Allreduce of one small array; every rank then holds the same totals."""
+        ncell = self.edges.size - 1
+        buf, m = self._wind_buf, self.edge_sums.size
+        buf[:m] = self.edge_sums.ravel()
+        buf[m:] = kernels.cell_volumes(z, radius, self.dz, ncell) if z is not None else 0.0
+        t0 = time.perf_counter()
+        self.comm.Allreduce(self._MPI.IN_PLACE, buf, op=self._MPI.SUM)
+        self.reduction_seconds += time.perf_counter() - t0
+        self.reductions += 1
+        self.edge_sums[:] = buf[:m].reshape(self.edge_sums.shape)
+        self._bed_from_volumes(buf[m:])
+
+    def _bed_from_volumes(self, vol: np.ndarray) -> None:
+        """z_b from the grain volume per cell (set_bed_surface's rule, kernels.top_dense_cell)."""
+        dense = np.nonzero(vol >= 0.25 * self.area * self.dz)[0]
+        self.z_b = float(self.edges[dense[-1] + 1]) if dense.size else 0.0
+
+    def _idle_call(self) -> None:
+        """A call on a rank whose grains failed the guard: it adds nothing, but takes part in the collectives
+        the other ranks' call makes, so that none of them waits for it (the run stops at the chunk's end)."""
+        self._zmax_calls.append(0.0)
+        if self._rough:
+            self._col_buf[:] = -math.inf
+            self._column_mean()
+        self.calls += 1
+        if self.calls % self.wind_calls == 0:
+            self.edge_sums[:] = 0.0
+            self._reduce_for_wind(None, None)
+            self.update_wind()
+
+    def bed_surface(self, z: np.ndarray, radius: np.ndarray) -> None:
+        """set_bed_surface over all grains: this process's (serial), or every rank's (MPI, collective)."""
+        if self.comm is None:
+            self.set_bed_surface(z, radius)
+            return
+        vol = kernels.cell_volumes(z, radius, self.dz, self.edges.size - 1)
+        self.comm.Allreduce(self._MPI.IN_PLACE, vol, op=self._MPI.SUM)
+        self._bed_from_volumes(vol)
+
+    def sync_failure(self) -> str | None:
+        """The first rank's failure, now on every rank (MPI, collective; serial: this process's)."""
+        if self.comm is not None:
+            self.failure = next((f for f in self.comm.allgather(self.failure) if f), None)
+        return self.failure
 
     def _check(self, finite: bool, v2max: float, engine) -> None:
         """The blow-up message, when the kernel's scan found a non-finite position or velocity, or |v| beyond v_limit."""
@@ -279,6 +370,13 @@ class Coupler:
         """Means of the time-series diagnostics over the calls since the last pop (per bed area where a sum of forces
         or of V v_x), and their number; `top_hits` is a sum (grain-calls at the reflective top); then starts the next
         sums."""
+        if self.comm is not None:  # the sums over all ranks; zmax the max over ranks per call (collective)
+            MPI = self._MPI
+            top = np.array([self._sums[0], self.v2max, *self._zmax_calls])
+            self.comm.Allreduce(MPI.IN_PLACE, top, op=MPI.MAX)
+            self.comm.Allreduce(MPI.IN_PLACE, self._sums, op=MPI.SUM)
+            self._sums[0], self.v2max, self._sums[5] = top[0], top[1], float(np.sum(top[2:]))
+            self._zmax_calls = []
         calls, q, moving, glued_fx, drag_fx, zmax, top_hits = self._sums
         n = max(calls, 1.0)
         out = {"Q": q / (n * self.area), "moving": moving / n, "glued_fx": glued_fx / (n * self.area),
@@ -291,7 +389,13 @@ class Coupler:
               "v2max", "wind_sums", "wind_updates")
 
     def state(self) -> dict:
-        return {"u": self.u.copy(), "edge_sums": self.edge_sums.copy(), "calls_since_step": self._calls_since_step,
+        """The coupling state; under MPI the whole run's (collective: the ranks' edge sums added, the top speed
+        their max), the same on every rank, so that a restart resumes on any number of ranks."""
+        edge_sums = self.edge_sums.copy()
+        if self.comm is not None:
+            self.comm.Allreduce(self._MPI.IN_PLACE, edge_sums, op=self._MPI.SUM)
+            self.v2max = self.comm.allreduce(self.v2max, op=self._MPI.MAX)
+        return {"u": self.u.copy(), "edge_sums": edge_sums, "calls_since_step": self._calls_since_step,
                 "zsema": self.zsema, "calls": self.calls, "z_s": self.z_s, "z_b": self.z_b, "z_w": self.z_w,
                 "tau_f": self.tau_f.copy(), "tau_wall": self.tau_wall, "v2max": self.v2max,
                 "wind_sums": self.wind_sums.copy(), "wind_updates": self.wind_updates}
@@ -305,7 +409,8 @@ class Coupler:
             raise ValueError("the saved coupling state has another wind grid; the scene changed since the "
                              "restart was written: start a new run directory")
         self.u = np.asarray(st["u"], float)
-        self.edge_sums[:] = st["edge_sums"]
+        # under MPI the saved sums are the whole run's: one rank takes them, so that the next reduction adds them once
+        self.edge_sums[:] = st["edge_sums"] if self.comm is None or self.comm.Get_rank() == 0 else 0.0
         self._calls_since_step = int(st["calls_since_step"])
         self.zsema, self.calls = float(st["zsema"]), int(st["calls"])
         self.z_s, self.z_b, self.z_w = float(st["z_s"]), float(st["z_b"]), float(st["z_w"])

@@ -217,6 +217,17 @@ def top_dense_cell(z, radius, dz: float, ncell: int, min_volume: float) -> int:
     return -1
 
 
+@_jit
+def cell_volumes(z, radius, dz: float, ncell: int) -> np.ndarray:
+    """The grain volume sum V_p = 4/3 pi r^3 per wind-grid cell (from wind_cell), the per-rank part of
+    top_dense_cell's sums: under MPI each rank bins its own grains and the sums are added across ranks."""
+    vol = np.zeros(ncell)
+    for i in range(z.size):
+        r = radius[i]
+        vol[wind_cell(z[i], dz, ncell)[0]] += (4.0 / 3.0 * math.pi) * (r * r * r)
+    return vol
+
+
 @numba.njit(cache=True, inline="always")
 def _dq_dz(q: float, u: float, c: float, hk: float) -> float:
     """dq/dz of Eq. S2 in q = sqrt(l_m): (kappa/2) a (1 - e^-x)/x, a = sqrt(|u| / (R_c nu)), x = a q
@@ -440,6 +451,50 @@ def rough_surface(x, v, radius, types, v_fast2: float, col_dx: float, col_dy: fl
             acc += h
             n += 1
     return acc / n if n else 0.0
+
+
+@_jit
+def rough_columns(x, v, radius, types, v_fast2: float, col_dx: float, col_dy: float, nx: int, ny: int, out) -> None:
+    """rough_surface's per-column extremes, for a reduction across MPI ranks: out[:ncol] the top of the highest slow
+    mobile grain per column (-inf if none), out[ncol:] minus the bottom of the lowest fast one (-inf if none), so
+    that one MAX reduction of `out` over the ranks gives the whole box's columns (rough_column_mean)."""
+    ncol = nx * ny
+    out[:] = -math.inf
+    for i in range(x.shape[0]):
+        if types[i] != 1:
+            continue
+        ix = min(max(int(x[i, 0] / col_dx), 0), nx - 1)
+        iy = min(max(int(x[i, 1] / col_dy), 0), ny - 1)
+        c = iy * nx + ix
+        z = x[i, 2]
+        if v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2] >= v_fast2:
+            out[ncol + c] = max(out[ncol + c], radius[i] - z)
+        else:
+            out[c] = max(out[c], z + radius[i])
+
+
+@_jit
+def rough_column_mean(out, ncol: int) -> float:
+    """z_s from the (reduced) column extremes of rough_columns: rough_surface's average over the columns."""
+    acc = 0.0
+    n = 0
+    for c in range(ncol):
+        top, fast = out[c], -out[ncol + c]
+        h = min(fast, top) if top > -math.inf else fast
+        if h < math.inf:
+            acc += h
+            n += 1
+    return acc / n if n else 0.0
+
+
+def warm_up_ranks() -> None:
+    """Load (or compile) the kernels only an MPI run uses (aeolian.coupling with a communicator)."""
+    x, v, r = np.zeros((2, 3)), np.zeros((2, 3)), np.full(2, 0.5)
+    cell_volumes(x[:, 2], r, 0.5, 2)
+    buf = np.zeros(4)
+    for types in (np.ones(2, np.int32), np.ones(2, np.int64)):
+        rough_columns(x, v, r, types, 0.1, 1.0, 1.0, 2, 1, buf)
+    rough_column_mean(buf, 2)
 
 
 def warm_up() -> None:

@@ -4,7 +4,7 @@
     aeolian dem scene --from NAME_OR_FILE [--set key=value ...] [--out scene.yaml]
     aeolian dem bed SCENE --engine lammps|liggghts --out BEDS_DIR
     aeolian dem deck SCENE --engine E --out DIR      render the bed and transport decks (to run by hand)
-    aeolian dem run SCENE --engine E --out RUN_DIR [--beds BEDS_DIR] [--lammps-pair granular|legacy]
+    aeolian dem run SCENE --engine E --out RUN_DIR [--beds BEDS_DIR] [--lammps-pair granular|legacy] [--ranks N]
 
 Exit codes of `dem run` (aeolian.dem.record): 0 steady mean(s) with errors; 2 bad input; 3 blow-up (FAILED says
 why); 4 complete, but a window is empty or has too few samples (the message says how long to run); 5 complete, but
@@ -60,6 +60,10 @@ def register(subparsers) -> None:
             q.add_argument("--no-progress", action="store_true", help="no progress bar")
             q.add_argument("--omp", type=int, default=0,
                            help="LAMMPS OpenMP threads (0: none); two were slower than one for both pair styles (BENCHMARKS.md)")
+            q.add_argument("--ranks", type=int, default=1, metavar="N",
+                           help="MPI ranks of the engine (LAMMPS only; default 1): N > 1 starts "
+                                "the mpich wheel's mpiexec -n N and splits the box along the bed (docs/mpi.md); a "
+                                "run resumes on any number of ranks")
             q.add_argument("--engine-command", dest="engine_commands", action="append", default=[], metavar="LINE",
                            help="an engine input line issued after the transport deck, NOT validated (expert use; "
                                 "repeatable)")
@@ -133,7 +137,7 @@ def _run(args) -> int:
     try:
         summary = run(_load(args), args.engine, args.out, beds=args.beds, progress=not args.no_progress,
                       engine_options={"omp_threads": args.omp} if args.omp and args.engine == "lammps" else None,
-                      engine_commands=args.engine_commands, lammps_pair=args.lammps_pair)
+                      engine_commands=args.engine_commands, lammps_pair=args.lammps_pair, ranks=args.ranks)
     except BlowUp as exc:  # the message names the cause and the fix; FAILED holds it too, no summary is written
         print(f"aeolian dem run: {exc}\n(run directory {args.out}: see FAILED; no summary.json was written)",
               file=sys.stderr)

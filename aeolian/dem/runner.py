@@ -11,6 +11,11 @@ reaches the cap. A killed run
 started again with the same arguments resumes from its last restart (also within an extension: the segment ends are
 a function of the step). A blow-up (lost atoms, NaN, runaway grain speeds) stops the run with
 :class:`~aeolian.coupling.BlowUp`, writes FAILED and no summary.
+
+``ranks`` > 1 (LAMMPS only) runs the engine on that many MPI ranks (:func:`aeolian.engines.ranks.run_in_ranks`,
+docs/mpi.md): the same child-side loop on every rank, each rank's coupler on its own grains with the wind's sums
+reduced across them, and only rank 0 writing the run directory. The restart files and coupling states are the
+whole run's, so a run resumes on any number of ranks; ``ranks=1`` is the serial path, unchanged.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import numpy as np
 
 from aeolian import decks
 from aeolian.coupling import BlowUp, Coupler
+from aeolian.dem import _mpi
 from aeolian.dem import record as rec
 from aeolian.dem.bed import prepare_bed
 from aeolian.dem.record import RunRecord, run_identity
@@ -37,7 +43,7 @@ EXTEND_FRACTION = 0.25  # a run not steady at time.duration goes on by this frac
 # ---------------------------------------------------------------------------------------------------- parent side
 def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None = None, progress: bool = True,
         timeout: float | None = None, engine_options: dict | None = None,
-        engine_commands: list[str] | None = None, lammps_pair: str = decks.TRANSPORT_PAIR) -> dict:
+        engine_commands: list[str] | None = None, lammps_pair: str = decks.TRANSPORT_PAIR, ranks: int = 1) -> dict:
     """Run (or resume, or return the summary of a finished) coupled transport run of `scene` on `engine` in `out`.
 
     The process holds the directory's lock for the whole run (:meth:`~aeolian.dem.record.RunRecord.lock`):
@@ -50,7 +56,11 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
     "LAMMPS against LIGGGHTS").
 
     `engine_commands`: engine input lines issued after the transport deck at every start, NOT validated against the
-    scene (expert diagnostics, e.g. an extra compute); they are written into the deck file of the start."""
+    scene (expert diagnostics, e.g. an extra compute); they are written into the deck file of the start.
+
+    `ranks`: MPI ranks of the engine (LAMMPS only; 1: one process, as always). Not part of the run's identity: a
+    run started on some number of ranks resumes on any other."""
+    ranks = check_ranks(ranks, engine)
     if engine not in decks.ENGINES:
         raise ValueError(f"engine {engine!r} is not known; use one of {list(decks.ENGINES)}")
     if lammps_pair not in decks.LAMMPS_PAIRS:
@@ -70,11 +80,25 @@ def run(scene: Scene, engine: str, out: str | Path, *, beds: str | Path | None =
             return summary
         record.clear_outcome()
         return _run_locked(scene, engine, record, beds, progress, timeout, engine_options, engine_commands,
-                           lammps_pair)
+                           lammps_pair, ranks)
+
+
+def check_ranks(ranks, engine: str) -> int:
+    """`ranks` as an int >= 1; ValueError naming the fix for a bad value, or for ranks > 1 on LIGGGHTS."""
+    try:
+        n = int(ranks)
+    except (TypeError, ValueError):
+        raise ValueError(f"ranks={ranks!r} must be a whole number >= 1 (MPI ranks of the engine)") from None
+    if n < 1 or n != ranks:
+        raise ValueError(f"ranks={ranks!r} must be a whole number >= 1 (MPI ranks of the engine)")
+    if n > 1 and engine != "lammps":
+        raise ValueError(f"ranks={n}: only the LAMMPS engine runs on MPI ranks; run {engine} with ranks=1 "
+                         "(docs/mpi.md, \"LIGGGHTS\", says why and what it would take)")
+    return n
 
 
 def _run_locked(scene: Scene, engine: str, record: RunRecord, beds, progress: bool, timeout, engine_options,
-                engine_commands, lammps_pair: str) -> dict:
+                engine_commands, lammps_pair: str, ranks: int = 1) -> dict:
     """The run, its directory locked: bed, engine child process, summary."""
     from aeolian.engines import EngineError, run_in_process
 
@@ -87,9 +111,15 @@ def _run_locked(scene: Scene, engine: str, record: RunRecord, beds, progress: bo
     if bar:
         bar.start()
     try:
-        result = run_in_process(engine, _transport, scene.to_dict(), str(out), str(bed / "bed.data"),
-                                list(engine_commands or []), lammps_pair,  # LIGGGHTS has one form
-                                timeout=timeout, log=str(record.engine_log), engine_options=engine_options)
+        if ranks > 1:
+            from aeolian.engines.ranks import run_in_ranks
+            result = run_in_ranks(ranks, _transport, scene.to_dict(), str(out), str(bed / "bed.data"),
+                                  list(engine_commands or []), lammps_pair, timeout=timeout,
+                                  log=str(record.engine_log), engine_options=engine_options)
+        else:
+            result = run_in_process(engine, _transport, scene.to_dict(), str(out), str(bed / "bed.data"),
+                                    list(engine_commands or []), lammps_pair,  # LIGGGHTS has one form
+                                    timeout=timeout, log=str(record.engine_log), engine_options=engine_options)
     except BlowUp as exc:
         record.write_failure(str(exc))
         raise
@@ -163,6 +193,9 @@ def _finish(scene: Scene, engine: str, record: RunRecord, bed: Path, result: dic
         **stats, "profiles": profiles, **soft, "warnings": warn,
         "wall_seconds_last_start": wall, "atom_steps_per_second_last_start": result["atom_steps_per_s"],
         "loop_cpu_seconds_last_start": result.get("loop_cpu_seconds"),
+        **({"mpi_last_start": {k: result[k] for k in ("ranks", "loop_wall_seconds", "loop_cpu_seconds_per_rank",
+                                                       "wind_reductions", "wind_reduction_seconds_per_rank")}}
+           if result.get("ranks", 1) > 1 else {}),
         "paths": {"bed": str(bed), "series": str(record.series_path), "scene": str(record.scene_path),
                   "profiles": str(record.profiles_path) if record.profiles_path.exists() else None,
                   "profile_blocks": str(record.profile_blocks_path) if record.profile_blocks_path.exists() else None,
@@ -197,17 +230,25 @@ def _safe_t_c(scene: Scene, overlap: float) -> float:
 
 # ---------------------------------------------------------------------------------------------------- child side
 def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_commands: list[str] = (),
-               lammps_pair: str = decks.TRANSPORT_PAIR) -> dict:
-    """Runs next to the engine (child process): deck, coupling, chunked run loop, extension until steady, outputs."""
+               lammps_pair: str = decks.TRANSPORT_PAIR, comm=None) -> dict:
+    """Runs next to the engine (child process): deck, coupling, chunked run loop, extension until steady, outputs.
+
+    `comm` (MPI ranks, aeolian.engines.ranks): every rank runs this loop with the same engine calls; rank 0 alone
+    reads and writes the run directory and sends its decisions (which restart, whether Q is steady) to the others."""
     scene = Scene.from_dict(scene_dict)
+    par = comm is not None and comm.Get_size() > 1
+    root = not par or comm.Get_rank() == 0
     record = RunRecord(out)
     out = record.path
     ext = decks.SUFFIX[engine.name]
     rdir = record.restart_dir
-    rdir.mkdir(exist_ok=True)
-    last = _last_restart(rdir)
+    if root:
+        rdir.mkdir(exist_ok=True)
+    last = _last_restart(rdir) if root else None
+    if par:
+        last = comm.bcast(last, root=0)
     profiles = _make_profiles(scene)
-    coupler = Coupler(scene, profiles)
+    coupler = Coupler(scene, profiles, comm=comm if par else None)
     if last is None:
         atoms = decks.read_data_atoms(bed_data)
         ids = decks.launch_selection(scene, atoms["id"], atoms["z"], atoms["type"])
@@ -226,7 +267,10 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
         coupler.load_state({k[2:]: v for k, v in state.items() if k.startswith("c_")})
         if profiles is not None and "p_sums" in state:
             from aeolian.profiles import ProfileAccumulator
-            coupler.profiles = profiles = ProfileAccumulator.from_state({k[2:]: v for k, v in state.items() if k.startswith("p_")})
+            pst = {k[2:]: v for k, v in state.items() if k.startswith("p_")}
+            if not root:  # the saved sums are the whole run's: rank 0 takes them (_mpi.merged_profiles)
+                pst = _mpi.zero_profile_sums(pst)
+            coupler.profiles = profiles = ProfileAccumulator.from_state(pst)
     dt = scene.dt
     every = scene.coupling.every
     chunk = chunk_steps(scene)
@@ -237,7 +281,10 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
              f"restart         {restart_every} {rdir / 'restart.*'}\n")
     if engine_commands:
         deck += "\n# unvalidated engine commands given to the run\n" + "\n".join(engine_commands) + "\n"
-    deck_path.write_text(_hand_deck(deck, scene, engine.name, out))
+    if par:
+        deck = _mpi.processors_line(scene, comm.Get_size()) + deck
+    if root:
+        deck_path.write_text(_hand_deck(deck, scene, engine.name, out))
     engine.commands(deck.splitlines())
     if profiles is not None:
         coupler.profile_every_calls = max(1, int(round(scene.outputs.profiles.every / (dt * every))))
@@ -245,51 +292,70 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
     engine.set_external_force("mobile", coupler, every)
     ends = segment_ends(scene)
     k = next((i for i, e in enumerate(ends) if e >= engine.step()), len(ends) - 1)  # the segment this start is in
-    record.write_progress({"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt(), "t_target": ends[k] * dt})
+    if root:
+        record.write_progress({"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt(),
+                               "t_target": ends[k] * dt})
     dumps_on = False
     t0, cpu0, s0 = time.monotonic(), time.process_time(), engine.step()
-    with record.open_series(step0) as series:
+    with (record.open_series(step0) if root else _mpi.NoSeries()) as series:
         while True:
             while engine.step() < ends[k]:
                 step = engine.step()
                 if not dumps_on and _wants_dumps(scene) and step * dt >= _dump_start(scene) - 1e-9:
-                    record.dumps_dir.mkdir(exist_ok=True)
+                    if root:
+                        record.dumps_dir.mkdir(exist_ok=True)
                     engine.commands(decks.render_dumps(scene, engine.name, out).splitlines())
                     dumps_on = True
                 n = min((step // chunk + 1) * chunk, ends[k]) - step  # rows end on whole chunks or at a segment end
                 n -= n % every if n > every and step + n == ends[k] else 0  # the last callback interval, then the rest
                 engine.run(n)
-                if coupler.failure:
+                if coupler.sync_failure():
                     raise BlowUp(coupler.failure)
                 row = _series_row(engine, coupler, scene)
-                if row["samples"]:  # the steps after the last callback of a segment measured nothing
+                if row["samples"] and root:  # the steps after the last callback of a segment measured nothing
                     series.write(row)
-                record.write_progress({"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt(),
-                                       "v_max": math.sqrt(coupler.v2max), "t_target": ends[k] * dt})
+                if root:
+                    record.write_progress({"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt(),
+                                           "v_max": math.sqrt(coupler.v2max), "t_target": ends[k] * dt})
                 if engine.step() % restart_every == 0 and engine.step() < ends[k]:
-                    _save_state(engine.step(), coupler, rdir)
+                    _save_state(engine.step(), coupler, rdir, comm if par else None)
             if k == len(ends) - 1:
                 break
-            window = rec.steady_window(record.read_series(partial=True))
+            window = rec.steady_window(record.read_series(partial=True)) if root else None
+            if par:
+                window = comm.bcast(window, root=0)
             if window.status == rec.OK:
                 break
             k += 1
-            print(f"aeolian: Q(t) at t = {engine.step() * dt:g}: {window.status} (window t >= {window.t_start:g}); "
-                  f"the run goes on to t = {ends[k] * dt:g} (time.max_duration = {scene.duration_cap:g})", flush=True)
+            if root:
+                print(f"aeolian: Q(t) at t = {engine.step() * dt:g}: {window.status} (window t >= "
+                      f"{window.t_start:g}); the run goes on to t = {ends[k] * dt:g} (time.max_duration = "
+                      f"{scene.duration_cap:g})", flush=True)
             if engine.step() % restart_every == 0:  # the engine wrote this step's restart: pair it
-                _save_state(engine.step(), coupler, rdir)
-    kept = {f"restart.{step}" for step in _restarts(rdir)}
-    for p in rdir.glob("restart.*"):  # the engine's restart at the last step, which no state file pairs
-        if p.name not in kept:
-            p.unlink()
-    record.finish_series()
+                _save_state(engine.step(), coupler, rdir, comm if par else None)
+    if root:
+        kept = {f"restart.{step}" for step in _restarts(rdir)}
+        for p in rdir.glob("restart.*"):  # the engine's restart at the last step, which no state file pairs
+            if p.name not in kept:
+                p.unlink()
+        record.finish_series()
     if profiles is not None:
-        record.write_profiles(profiles, coupler.wind_profile())
+        merged = _mpi.merged_profiles(profiles, comm) if par else profiles
+        if root:
+            record.write_profiles(merged, coupler.wind_profile())
     elapsed, cpu = time.monotonic() - t0, time.process_time() - cpu0
     work = engine.natoms() * (engine.step() - s0)
-    return {"natoms": engine.natoms(), "step": engine.step(), "t": engine.step() * dt, "extensions": k,
-            "atom_steps_per_s": work / max(elapsed, 1e-9), "atom_steps_per_cpu_s": work / max(cpu, 1e-9),
-            "loop_cpu_seconds": cpu, "v_max": math.sqrt(coupler.v2max)}
+    result = {"natoms": engine.natoms(), "step": engine.step(), "t": engine.step() * dt, "extensions": k,
+              "atom_steps_per_s": work / max(elapsed, 1e-9), "atom_steps_per_cpu_s": work / max(cpu, 1e-9),
+              "loop_cpu_seconds": cpu, "v_max": math.sqrt(coupler.v2max)}
+    if par:  # the CPU time of all ranks; the wind reductions' count and time (the wait for the slowest included)
+        cpus = comm.gather(cpu, root=0)
+        red = comm.gather(coupler.reduction_seconds, root=0)
+        if root:
+            result.update(ranks=comm.Get_size(), loop_cpu_seconds=float(sum(cpus)), loop_cpu_seconds_per_rank=cpus,
+                          atom_steps_per_cpu_s=work / max(sum(cpus), 1e-9), loop_wall_seconds=elapsed,
+                          wind_reductions=coupler.reductions, wind_reduction_seconds_per_rank=red)
+    return result
 
 
 def segment_ends(scene: Scene) -> list[int]:
@@ -347,7 +413,7 @@ def _series_row(engine, coupler: Coupler, scene: Scene) -> dict:
     """The series row (aeolian.dem.record.SERIES_COLUMNS) at the end of a chunk."""
     x = engine.array("x")
     r = engine.array("radius")
-    coupler.set_bed_surface(np.asarray(x)[:, 2], np.asarray(r))
+    coupler.bed_surface(np.asarray(x)[:, 2], np.asarray(r))  # under MPI over all ranks' grains
     z_b, tau_f = coupler.surface_fluid_stress()
     z_w, tau_w = coupler.wall_fluid_stress()
     m = coupler.pop_sample()
@@ -357,14 +423,20 @@ def _series_row(engine, coupler: Coupler, scene: Scene) -> dict:
             "tau_f_wall": tau_w, "z_w": z_w, "top_hits": int(m["top_hits"])}
 
 
-def _save_state(step: int, coupler: Coupler, rdir: Path) -> None:
-    """The coupling state next to the engine's restart of `step`; the pair counts only once the state file exists."""
+def _save_state(step: int, coupler: Coupler, rdir: Path, comm=None) -> None:
+    """The coupling state next to the engine's restart of `step`; the pair counts only once the state file exists.
+    Under MPI (`comm`) collective: the whole run's state (the same on every rank), written by rank 0."""
+    state = {f"c_{k}": np.asarray(v) for k, v in coupler.state().items()}
+    profiles = coupler.profiles
+    if comm is not None and profiles is not None:
+        profiles = _mpi.merged_profiles(profiles, comm)
+    if comm is not None and comm.Get_rank() != 0:
+        return
     if not (rdir / f"restart.{step}").exists():
         raise RuntimeError(f"the engine wrote no restart file {rdir / f'restart.{step}'} at step {step}; "
                            "check engine.log (disk full? the restart command overridden by engine_commands?)")
-    state = {f"c_{k}": np.asarray(v) for k, v in coupler.state().items()}
-    if coupler.profiles is not None:
-        state.update({f"p_{k}": np.asarray(v) for k, v in coupler.profiles.state().items()})
+    if profiles is not None:
+        state.update({f"p_{k}": np.asarray(v) for k, v in profiles.state().items()})
     with rec.atomic_path(rdir / f"state.{step}.npz", suffix=".npz") as tmp:
         np.savez(tmp, **state)
     for old in sorted(_restarts(rdir))[:-2]:

@@ -75,7 +75,7 @@ def _hint(message: str, line: str) -> str:
 
 
 class LammpsEngine:
-    """One LAMMPS instance (serial, MPI_COMM_WORLD of this process).
+    """One LAMMPS instance: serial (MPI_COMM_WORLD of this process, one rank), or on the ranks of `comm`.
 
     Parameters
     ----------
@@ -85,13 +85,15 @@ class LammpsEngine:
     check_styles : check the required styles at open and raise EngineError naming what is missing.
     required : the (category, style) pairs to check (default :data:`REQUIRED_STYLES`).
     extra_args : further LAMMPS command-line arguments.
+    comm : an mpi4py communicator (the ranks of an ``mpiexec`` start, aeolian.engines.ranks): LAMMPS decomposes the
+        box over them; every rank makes the same calls, and the arrays are each rank's own atoms. None: serial.
     """
 
     name = "lammps"
 
     def __init__(self, log: str | os.PathLike | None = None, screen: str | os.PathLike | None = None,
                  omp_threads: int = 0, check_styles: bool = True, extra_args: Iterable[str] = (),
-                 required: Iterable[tuple[str, str]] | None = None):
+                 required: Iterable[tuple[str, str]] | None = None, comm=None):
         if int(omp_threads) < 0:
             raise ValueError(f"omp_threads={omp_threads} must be >= 0 (0 = no OpenMP)")
         lammps = import_lammps()
@@ -101,10 +103,11 @@ class LammpsEngine:
             args += ["-sf", "omp", "-pk", "omp", str(int(omp_threads))]
         args += list(extra_args)
         try:
-            self._lmp = lammps.lammps(cmdargs=args)
+            self._lmp = lammps.lammps(cmdargs=args) if comm is None else lammps.lammps(comm=comm, cmdargs=args)
         except Exception as exc:  # the wheel raises a bare Exception with LAMMPS' message
             raise EngineError(f"LAMMPS failed to open with {args}: {exc}; {_FIX_BUILD}") from exc
         self.log_path = str(log) if log else None
+        self.comm = comm
         self._dirty = True            # next run needs a full setup (pre yes)
         self._ext: dict[str, ExternalForce] = {}  # fix id -> its callback
         self._known_arrays: set[str] = set()  # per-atom names that this atom style has
