@@ -100,18 +100,21 @@ def scaling(args) -> dict:
 
     root = Path(args.root or tempfile.mkdtemp(prefix="bench-mpi-scal-"))
     rows = []
-    for size in (float(s) for s in args.sizes.split(",")):
+    sizes = [float(s) for s in args.sizes.split(",")]
+    durations = [float(d) for d in str(args.duration).split(",")]
+    durations += durations[-1:] * (len(sizes) - len(durations))
+    for size, duration in zip(sizes, durations):
         base = resolve("smoke").with_overrides([f"domain.Lx={size}", "outputs.profiles.every=0",
-                                                f"outputs.restart_every={100 * args.duration}"])
-        run(base.with_overrides([f"time.duration={args.duration / 4}"]), "lammps", root / f"warm-{size:g}",
+                                                f"outputs.restart_every={100 * duration}"])
+        run(base.with_overrides([f"time.duration={duration / 4}"]), "lammps", root / f"warm-{size:g}",
             beds=root / "beds", progress=False)  # the bed and warm caches
         for n in (int(r) for r in args.ranks.split(",")):
-            sc = base.with_overrides([f"time.duration={args.duration}"])
+            sc = base.with_overrides([f"time.duration={duration}"])
             load0, t0 = os.getloadavg(), time.monotonic()
             s = run(sc, "lammps", root / f"t-{size:g}-{n}", beds=root / "beds", progress=False, ranks=n)
             wall, load1 = time.monotonic() - t0, os.getloadavg()
             steps = s["steps"]
-            rows.append({"Lx": size, "n_grains": s["n_grains"], "ranks": n, "duration": args.duration,
+            rows.append({"Lx": size, "n_grains": s["n_grains"], "ranks": n, "duration": duration,
                          "steps": steps, "wall_run_s": wall, "wall_loop_s": s["wall_seconds_last_start"],
                          "loop_cpu_s": s["loop_cpu_seconds_last_start"],
                          "atom_steps_per_s": s["atom_steps_per_second_last_start"],
@@ -177,28 +180,148 @@ def reduce(args) -> dict:
         rows.append({"ranks": r, **json.loads(out.stdout.strip().splitlines()[-1]), "load_start": list(load0),
                      "load_end": list(os.getloadavg())})
         print(json.dumps(rows[-1]), flush=True)
-    return {**_meta(sys.argv[1:]), "rows": rows}
+    return {**_meta(sys.argv[1:]), "rows": rows, "serial_parts": serial_parts(sc)}
+
+
+def serial_parts(sc) -> dict:
+    """What every rank pays whatever its grain count (Amdahl's serial part): one wind solve (each rank solves the
+    same wind) and one coupling call's fixed cost (the kernel on no grains: the call, the guards, the sums). CPU time (this
+    process's), so that the other users' load drops out."""
+    import numpy as np
+
+    from aeolian.coupling import Coupler
+
+    c = Coupler(sc)
+
+    class Empty:  # an engine with no local grains
+        def arrays(self, *names):
+            return tuple(np.zeros((0, 3)) if n in ("x", "v", "f") else np.zeros(0, dtype=np.int64 if n == "type"
+                                                                                    else float) for n in names)
+
+        def step(self):
+            return 0
+
+    e, out = Empty(), np.zeros((0, 3))
+    c.wind_calls = 10 ** 9  # calls only, no wind step inside
+    for _ in range(100):
+        c(e, out)
+    t0 = time.process_time()
+    for _ in range(5000):
+        c(e, out)
+    call = (time.process_time() - t0) / 5000
+    t0 = time.process_time()
+    for _ in range(200):
+        c.update_wind()
+    solve = (time.process_time() - t0) / 200
+    return {"coupling_call_fixed_s": call, "wind_solve_s": solve, "every": sc.coupling.every,
+            "wind_every": sc.coupling.wind_every, "wind_edges": int(c.edges.size), "load": list(os.getloadavg())}
+
+
+def model(args) -> dict:
+    """The scaling model of docs/mpi.md from the measured parts (mpi_scaling.json, mpi_reduce.json).
+
+    Per time step, each of N ranks of a run of n grains costs
+        t(N) = a n / N  +  s  +  h(N)
+    a: CPU seconds per grain-step of the coupled run on one rank (the 1-rank scaling rows: CPU, not wall, so that
+    the other users' load drops out); s: what every rank pays whatever its grains (the wind solve, which every rank
+    repeats, per wind_every steps, and one coupling call's fixed cost plus the engine's entry into it per `every`
+    steps: serial_parts, and --entry-us from docs/dem.md); h(N): communication, 2 messages of latency l per step
+    (LAMMPS' forward exchange with the two neighbours of a split along the bed; the ghosts, ~30 grains per face,
+    add no bandwidth worth counting) plus one wind-solve Allreduce per wind_every steps, log2(N) rounds of l and the
+    array's transfer; and the ghosts' pairs, computed on both ranks (`newton off`): half of the ghost grains' cost,
+    g = 2 (d_max + skin) lambda ghosts per rank, lambda the grains per unit bed length. Efficiency E(N) = a n / (N t(N)); a rank stops paying where E = 1/2, i.e. below
+    G* = (s + h) / a grains per rank. l: measured here (the 2-rank small Allreduce, on a loaded machine: an upper
+    bound) and --latency-us (a dedicated node's shared-memory latency: an assumption, stated as such)."""
+    import math
+
+    scal = json.loads((RESULTS / "mpi_scaling.json").read_text())
+    red = json.loads((RESULTS / "mpi_reduce.json").read_text())
+    ones = [r for r in scal["rows"] if r["ranks"] == 1]
+    a = sum(r["loop_cpu_s"] for r in ones) / sum(r["n_grains"] * r["steps"] for r in ones)
+    parts = red["serial_parts"]
+    every, wind_every = parts["every"], parts["wind_every"]
+    s = parts["wind_solve_s"] / wind_every + (parts["coupling_call_fixed_s"] + args.entry_us * 1e-6) / every
+    from aeolian import decks
+    from aeolian.scene import resolve
+
+    smoke = resolve("smoke")
+    lam = smoke.n_grains / (smoke.domain.Lx * (smoke.domain.Ly if smoke.domain.kind == "3d" else 1.0))
+    ghosts = 2 * (1.0 + decks.NEIGHBOR_SKIN) * smoke.grains.d_max * lam  # per rank, quasi-2D split along x
+    r2 = red["rows"][0]
+    latencies = {"measured_loaded": r2["small_seconds_per_call"], "assumed_dedicated": args.latency_us * 1e-6}
+    big = r2["seconds_per_call"]  # the wind array's Allreduce on 2 ranks (one round, loaded)
+    out = {"a_cpu_s_per_grain_step": a, "s_per_step": s, "every": every, "wind_every": wind_every,
+           "wind_allreduce_2ranks_s": big, "latency": latencies, "ghosts_per_rank": ghosts,
+           "grains_per_length": lam, "cases": []}
+    for name, lat in latencies.items():
+        h1 = 2 * lat  # the halo exchange per step
+        transfer = max(big - r2["small_seconds_per_call"], 0.0)  # the array's share of the measured Allreduce
+        for n_grains in (15700, 100000):
+            for n in (1, 2, 16, 32, 64):
+                h = 0.0 if n == 1 else h1 + math.log2(n) * (lat + transfer) / wind_every + a * ghosts / 2
+                t = a * n_grains / n + s + h
+                out["cases"].append({"latency": name, "n_grains": n_grains, "ranks": n, "grains_per_rank":
+                                     n_grains / n, "step_s": t, "efficiency": a * n_grains / (n * t),
+                                     "speedup": (a * n_grains + s) / t})
+        h64 = h1 + math.log2(64) * (lat + transfer) / wind_every + a * ghosts / 2
+        out[f"grains_per_rank_half_efficiency_{name}"] = (s + h64) / a
+        out[f"grains_per_rank_80pct_efficiency_{name}"] = 4 * (s + h64) / a
+    two = [r for r in scal["rows"] if r["ranks"] == 2]
+    out["measured_2rank_cpu_overhead"] = [
+        {"n_grains": r["n_grains"], "cpu_2ranks_over_1": r["loop_cpu_s"] / next(
+            o["loop_cpu_s"] for o in ones if o["n_grains"] == r["n_grains"]),
+         "wall_speedup": next(o["wall_loop_from_rate_s"] for o in ones if o["n_grains"] == r["n_grains"])
+            / r["wall_loop_from_rate_s"],
+         "wind_reduction_s_each": max(r["wind_reduction_seconds_per_rank"]) / r["wind_reductions"],
+         "step_s_2ranks": r["wall_loop_from_rate_s"] / r["steps"]} for r in two]
+    return {**_meta(sys.argv[1:]), **out}
 
 
 def table(args) -> str:
+    """The tables of docs/mpi.md from the JSON files of the other subcommands."""
     ens = json.loads((RESULTS / "mpi_ensemble.json").read_text())
     scal = json.loads((RESULTS / "mpi_scaling.json").read_text())
-    lines = ["| ranks | grains | loop wall s | CPU s (all ranks) | speed-up | wind reductions | reduction s | load (1 min) |",
-             "|---|---|---|---|---|---|---|---|"]
-    base = {}
-    for r in scal["rows"]:
-        base.setdefault(r["n_grains"], r["wall_loop_s"]) if r["ranks"] == 1 else None
-        red = r.get("wind_reduction_seconds_per_rank")
-        lines.append(f"| {r['ranks']} | {r['n_grains']} | {r['wall_loop_s']:.1f} | {r['loop_cpu_s']:.1f} | "
-                     f"{base.get(r['n_grains'], float('nan')) / r['wall_loop_s']:.2f} | {r.get('wind_reductions', 0)} | "
-                     f"{max(red) if red else 0:.3f} | {r['load_start'][0]:.1f}-{r['load_end'][0]:.1f} |")
-    lines += ["", "| ranks | runs | Q | residual (drag + tau_f_wall - tau)/tau | drag/tau |", "|---|---|---|---|---|"]
+    red = json.loads((RESULTS / "mpi_reduce.json").read_text())
+    mod = json.loads((RESULTS / "mpi_model.json").read_text())
+    out = ["| ranks | runs | Q | residual (drag + tau_f_wall - tau)/tau | drag / tau | load (1 min) |",
+           "|---|---|---|---|---|---|"]
+    tau = ens["runs"][0]["tau"]
     for n, e in ens["ensemble"].items():
-        k = sum(1 for r in ens["runs"] if str(r["ranks"]) == n)
-        tau = ens["runs"][0]["tau"]
-        lines.append(f"| {n} | {k} | {e['Q']['mean']:.3f} +- {e['Q']['err']:.3f} | {e['residual']['mean']:+.4f} +- "
-                     f"{e['residual']['err']:.4f} | {e['drag_fx']['mean'] / tau:.3f} +- {e['drag_fx']['err'] / tau:.3f} |")
-    return "\n".join(lines)
+        mine = [r for r in ens["runs"] if str(r["ranks"]) == n]
+        loads = [x for r in mine for x in r["load"]]
+        out.append(f"| {n} | {len(mine)} | {e['Q']['mean']:.3f} +- {e['Q']['err']:.3f} | {e['residual']['mean']:+.4f} +- "
+                   f"{e['residual']['err']:.4f} | {e['drag_fx']['mean'] / tau:.4f} +- {e['drag_fx']['err'] / tau:.4f} | "
+                   f"{min(loads):.1f}-{max(loads):.1f} |")
+    out += ["", "| grains | ranks | steps | loop wall s | CPU s (all ranks) | wall speed-up | wind reductions | "
+            "per reduction ms | engine step ms | load (1 min) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    base = {r["n_grains"]: r["wall_loop_from_rate_s"] for r in scal["rows"] if r["ranks"] == 1}
+    for r in scal["rows"]:
+        red_s = r.get("wind_reduction_seconds_per_rank")
+        per = f"{1e3 * max(red_s) / r['wind_reductions']:.2f}" if red_s else "-"
+        out.append(f"| {r['n_grains']} | {r['ranks']} | {r['steps']} | {r['wall_loop_from_rate_s']:.1f} | "
+                   f"{r['loop_cpu_s']:.1f} | {base[r['n_grains']] / r['wall_loop_from_rate_s']:.2f} | "
+                   f"{r.get('wind_reductions', '-')} | {per} | {1e3 * r['wall_loop_from_rate_s'] / r['steps']:.2f} | "
+                   f"{r['load_start'][0]:.1f}-{r['load_end'][0]:.1f} |")
+    r2 = red["rows"][0]
+    sp = red["serial_parts"]
+    out += ["", f"Alone (`reduce`, 2 ranks, load {r2['load_start'][0]:.1f}): the wind-solve Allreduce of "
+            f"{r2['doubles']} doubles {1e6 * r2['seconds_per_call']:.0f} us, a 3-double Allreduce "
+            f"{1e6 * r2['small_seconds_per_call']:.0f} us; one wind solve {1e6 * sp['wind_solve_s']:.0f} us, one "
+            f"coupling call's fixed cost {1e6 * sp['coupling_call_fixed_s']:.0f} us.", "",
+            "| latency l | grains | ranks | grains per rank | efficiency | speed-up |", "|---|---|---|---|---|---|"]
+    for c in mod["cases"]:
+        if c["ranks"] in (16, 32, 64):
+            lat = mod["latency"][c["latency"]]
+            out.append(f"| {1e6 * lat:.0f} us ({c['latency'].replace('_', ' ')}) | {c['n_grains']} | {c['ranks']} | "
+                       f"{c['grains_per_rank']:.0f} | {c['efficiency']:.2f} | {c['speedup']:.1f} |")
+    out += ["", f"a = {1e6 * mod['a_cpu_s_per_grain_step']:.3f} us per grain-step (CPU), s = "
+            f"{1e6 * mod['s_per_step']:.1f} us per step, ghosts {mod['ghosts_per_rank']:.0f} per rank; half "
+            f"efficiency below {mod['grains_per_rank_half_efficiency_measured_loaded']:.0f} grains per rank "
+            f"({mod['grains_per_rank_half_efficiency_assumed_dedicated']:.0f} at l = "
+            f"{1e6 * mod['latency']['assumed_dedicated']:.0f} us), 80% below "
+            f"{mod['grains_per_rank_80pct_efficiency_measured_loaded']:.0f} "
+            f"({mod['grains_per_rank_80pct_efficiency_assumed_dedicated']:.0f})."]
+    return "\n".join(out)
 
 
 def main(argv=None) -> int:
@@ -211,18 +334,23 @@ def main(argv=None) -> int:
     e.add_argument("--root")
     s = sub.add_parser("scaling")
     s.add_argument("--sizes", default="960")
-    s.add_argument("--duration", type=float, default=4.0)
+    s.add_argument("--duration", default="4", help="time units per size (a comma list, one per size)")
     s.add_argument("--ranks", default="1,2")
     s.add_argument("--root")
     r = sub.add_parser("reduce")
     r.add_argument("--ranks", default="2")
     r.add_argument("--calls", type=int, default=20000)
+    m = sub.add_parser("model")
+    m.add_argument("--latency-us", type=float, default=2.0,
+                   help="MPI latency of a dedicated node (an assumption; the loaded machine's is measured)")
+    m.add_argument("--entry-us", type=float, default=25.0,
+                   help="the engine's entry into the coupling callback per call (docs/dem.md: ~25 us)")
     sub.add_parser("table")
     args = ap.parse_args(argv)
     if args.what == "table":
         print(table(args))
         return 0
-    result = {"ensemble": ensemble, "scaling": scaling, "reduce": reduce}[args.what](args)
+    result = {"ensemble": ensemble, "scaling": scaling, "reduce": reduce, "model": model}[args.what](args)
     RESULTS.mkdir(parents=True, exist_ok=True)
     path = RESULTS / f"mpi_{args.what}.json"
     path.write_text(json.dumps(result, indent=1) + "\n")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -64,6 +65,10 @@ def register(subparsers) -> None:
                            help="MPI ranks of the engine (LAMMPS only; default 1): N > 1 starts "
                                 "the mpich wheel's mpiexec -n N and splits the box along the bed (docs/mpi.md); a "
                                 "run resumes on any number of ranks")
+            q.add_argument("--mpi-launcher", metavar="COMMAND",
+                           help="with --ranks N > 1: what starts the ranks instead of the mpich wheel's mpiexec, "
+                                "e.g. 'srun --mpi=pmi2' (-n N is appended unless COMMAND has {n}); the same as "
+                                "the environment variable AEOLIAN_MPIEXEC")
             q.add_argument("--engine-command", dest="engine_commands", action="append", default=[], metavar="LINE",
                            help="an engine input line issued after the transport deck, NOT validated (expert use; "
                                 "repeatable)")
@@ -134,6 +139,8 @@ def _run(args) -> int:
                  "two threads were slower than one for pair granular and for gran/hooke/history/omp, at 1e3 and 1e4 "
                  "grains")
               + "; run one thread per run (BENCHMARKS.md, OpenMP threads per coupled run)", file=sys.stderr)
+    if args.mpi_launcher:
+        os.environ["AEOLIAN_MPIEXEC"] = args.mpi_launcher  # read by aeolian.engines.ranks.launcher
     try:
         summary = run(_load(args), args.engine, args.out, beds=args.beds, progress=not args.no_progress,
                       engine_options={"omp_threads": args.omp} if args.omp and args.engine == "lammps" else None,

@@ -10,6 +10,9 @@ dem:
   sweep: workflow/config/sweeps/paper.tsv
   scene: paper
   engine_threads: 1  # pair granular has no OpenMP variant: a second thread only adds CPU time (BENCHMARKS.md)
+  # MPI ranks of a LAMMPS run by its size: ceil(grains / 1000), at most 16 (docs/mpi.md, the scaling model); a
+  # sweep row's `ranks` column overrides it; the LIGGGHTS rows run on one rank
+  ranks: {grains_per_rank: 1000, max: 16}
   domains:
     kamath3d: {domain.kind: 3d, domain.Lx: 200.0, domain.Ly: 8.0}
   # contact times and reflective tops by band, from the quick config's measured fastest grains and highest hops

@@ -157,6 +157,26 @@ properties:
         exclusiveMinimum: 0
         default: 0.25
         description: height bin width of profiles (grain diameters)
+      ranks:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "MPI ranks of one LAMMPS run (docs/mpi.md): ceil(grains / grains_per_rank), at most `max`; a sweep table's optional column `ranks` overrides it per row; LIGGGHTS runs take 1. The workstation profile never gives a run more ranks than --cores"
+        properties:
+          grains_per_rank:
+            type: integer
+            minimum: 1
+            default: 1000
+            description: "grains per rank of the rule of thumb: ~80% parallel efficiency in the scaling model with this machine's (loaded) MPI latency, half at ~200 (docs/mpi.md)"
+          max:
+            type: integer
+            minimum: 1
+            default: 1
+            description: "the most ranks a run takes (1: every run on one rank, as in the quick, smoke and reference configs)"
+          launcher:
+            type: string
+            default: mpiexec
+            description: "what starts the ranks: mpiexec = the mpich wheel's Hydra (under a SLURM allocation it starts its ranks through SLURM); any other text replaces it (e.g. 'srun --mpi=pmi2'; -n N is appended)"
       engine_threads:
         type: integer
         minimum: 1

@@ -34,6 +34,10 @@ properties:
     type: string
     enum: [launch, rest]
     description: initial condition, launch = grains launched into the wind, rest = bed at rest
+  ranks:
+    type: integer
+    minimum: 1
+    description: "optional column: MPI ranks of this run (LAMMPS only), overriding the config's rule of thumb dem.ranks; not part of the run's folder name (a run resumes on any rank count)"
   domain:
     type: string
     pattern: "^[A-Za-z0-9]+$"

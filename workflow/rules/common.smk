@@ -12,6 +12,8 @@ BASE = Path(workflow.basedir)
 CONFIG_DIR = BASE / "workflow" / "config"
 SWEEP_COLUMNS = ["s", "v_s", "tau", "drag", "closure", "engine", "init", "domain"]
 OPTIONAL_COLUMNS = {"domain": "quasi2d"}  # a table without the column runs every row on the base scene's domain
+# optional columns that are not parameters of the run (not in its folder name): ranks, the run's MPI ranks
+EXECUTION_COLUMNS = ["ranks"]
 
 # Jobs call `aeolian` and `python` of the interpreter that runs Snakemake (the project's venv), wherever it is started.
 shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
@@ -74,7 +76,7 @@ def load_sweep(path):
         if col not in table.columns:
             table[col] = default
     missing = [c for c in SWEEP_COLUMNS if c not in table.columns]
-    extra = [c for c in table.columns if c not in SWEEP_COLUMNS]
+    extra = [c for c in table.columns if c not in SWEEP_COLUMNS + EXECUTION_COLUMNS]
     if missing or extra:
         raise ValueError(
             f"sweep table {path}: missing column(s) {missing}, unknown column(s) {extra}; "
@@ -83,11 +85,14 @@ def load_sweep(path):
     if table.empty:
         raise ValueError(f"sweep table {path} has no rows; add one run per row or set dem.enabled: false")
     for i, row in enumerate(table.to_dict("records")):
+        row = {k: v for k, v in row.items() if not (k in EXECUTION_COLUMNS and pd.isna(v))}  # empty: the rule
+        if isinstance(row.get("ranks"), float) and float(row["ranks"]).is_integer():
+            row["ranks"] = int(row["ranks"])
         check(row, CONFIG_DIR / "sweep.schema.yaml", f"sweep table {path}, line {i + 2}, column")
-    dups = table[table.duplicated(keep=False)]
+    dups = table[table[SWEEP_COLUMNS].duplicated(keep=False)]
     if not dups.empty:
         raise ValueError(f"sweep table {path}: duplicated runs\n{dups}")
-    return table[SWEEP_COLUMNS]
+    return table[[c for c in SWEEP_COLUMNS + EXECUTION_COLUMNS if c in table.columns]]
 
 
 # the laboratory transport rates Figs. 1 and 4 draw beside the DEM (config key lab_data; relative to the project)
@@ -98,12 +103,13 @@ if config["dem"]["enabled"] and not Path(LAB_DATA).exists():
 
 DEM = config["dem"]["enabled"]
 if DEM:
-    SWEEP = load_sweep(config["dem"]["sweep"])
+    SWEEP_TABLE = load_sweep(config["dem"]["sweep"])
+    SWEEP = SWEEP_TABLE[SWEEP_COLUMNS]
     # One folder per run, its name made of all parameters: s~2000_v_s~30_tau~0.03_drag~duran_..._init~launch
     RUNS = Paramspace(SWEEP, filename_params="*", single_wildcard="run")
     RUN_IDS = list(RUNS.instance_patterns)
 else:
-    SWEEP, RUNS, RUN_IDS = None, None, []
+    SWEEP_TABLE, SWEEP, RUNS, RUN_IDS = None, None, None, []
 
 
 def run_params(wildcards):
@@ -183,16 +189,57 @@ def run_sets(row):
 
 # Per run, resolved once at parse time: its scene overrides and the shared bed it starts from
 # (aeolian.dem.bed keeps beds under <engine>-<hash of the bed keys>, so runs with the same bed keys share one).
+def run_ranks(row, scene):
+    """MPI ranks of one run: the sweep row's `ranks`, else ceil(grains / dem.ranks.grains_per_rank) capped at
+    dem.ranks.max, except the runs that dump contacts (dem.creep: 1); LIGGGHTS runs take 1 (docs/mpi.md)."""
+    import math
+
+    if row["engine"] != "lammps":
+        if not pd.isna(row.get("ranks", float("nan"))) and int(row["ranks"]) > 1:
+            raise ValueError(f"sweep table {DEMCFG['sweep']}: ranks = {int(row['ranks'])} on a {row['engine']} run; "
+                             "only LAMMPS runs on MPI ranks (docs/mpi.md): leave the cell empty or 1")
+        return 1
+    if not pd.isna(row.get("ranks", float("nan"))):
+        return int(row["ranks"])
+    if wants_contacts(row):  # the Fig. 3c runs' per-contact dumps are verified on one rank only (docs/mpi.md)
+        return 1
+    thumb = DEMCFG["ranks"]
+    return max(1, min(thumb["max"], math.ceil(scene.n_grains / thumb["grains_per_rank"])))
+
+
 RUN_INFO = {}
-for _rid, _row in zip(RUN_IDS, SWEEP.to_dict("records") if DEM else []):
+for _rid, _row in zip(RUN_IDS, SWEEP_TABLE.to_dict("records") if DEM else []):
     _sets, _scene = run_sets(_row)
     RUN_INFO[_rid] = {"sets": " ".join(f"--set {k}={v}" for k, v in _sets.items()),
                       "bed": f"{_row['engine']}-{_scene.bed_hash()}", "engine": _row["engine"],
+                      "ranks": run_ranks(_row, _scene), "n_grains": _scene.n_grains,
                       # digest of the whole resolved scene: a changed base scene reruns the run (params trigger)
                       "digest": hashlib.sha1(_scene.to_yaml().encode()).hexdigest()[:12]}
 BEDS = sorted({info["bed"] for info in RUN_INFO.values()})
-# the run whose scene keys a bed is made from: the first run on it
-BED_SCENE = {bed: next(rid for rid, info in RUN_INFO.items() if info["bed"] == bed) for bed in BEDS}
+
+
+def dem_run_ranks(run, threads):
+    """The ranks a dem_run job starts: its RUN_INFO ranks, but no more than fit, engine_threads each, in the threads
+    the scheduler gave it. Snakemake caps a job's threads at --cores: on a workstation, the machine's cores (no
+    oversubscription); in a SLURM job, --cores all of its node (the SLURM profile's `cores` sets the same cap for
+    the submitting side)."""
+    return max(1, min(RUN_INFO[run]["ranks"], threads // res("dem_run", "threads")))
+
+
+def dem_run_options(run, threads):
+    """The engine options of a dem_run job: `--omp N` for more than one thread per rank (LAMMPS), `--ranks N` for
+    more than one rank, with `--mpi-launcher` when config dem.ranks.launcher is not the wheel's mpiexec."""
+    import shlex
+
+    ranks = dem_run_ranks(run, threads)
+    per = min(res("dem_run", "threads"), threads // ranks)
+    opts = [f"--omp {per}"] if per > 1 and RUN_INFO[run]["engine"] == "lammps" else []
+    if ranks > 1:
+        opts.append(f"--ranks {ranks}")
+        launcher = DEMCFG["ranks"]["launcher"]
+        if launcher != "mpiexec":
+            opts.append(f"--mpi-launcher {shlex.quote(launcher)}")
+    return " ".join(opts)
 
 
 def figure_outputs(name):

@@ -47,7 +47,13 @@ rule dem_bed:
 rule dem_run:
     """One coupled DEM run; summary.json is written last, restarts let an interrupted run resume. A run that ends
     without a steady mean (exit 4: window too short, 5: not steady; aeolian.dem.record) still has its summary, with
-    the status: the job succeeds and the report lists the run."""
+    the status: the job succeeds and the report lists the run.
+
+    A LAMMPS run takes RUN_INFO's ranks (config dem.ranks, or the sweep row's column; docs/mpi.md): threads = ranks x
+    engine_threads, which the local scheduler caps at --cores, and the run gets the ranks that fit in what it was
+    given (the --ranks of params.omp), so a workstation is never oversubscribed; on SLURM, tasks = ranks and mpi (the launcher)
+    make the job one allocation of `tasks` tasks of cpus_per_task cores (executor plugin: --ntasks, --cpus-per-task),
+    whose ranks the launcher starts inside it. One rank: no launcher, the serial path."""
     input:
         scene=f"{RESULTS}/dem/scenes/{{run}}.yaml",
         bed=lambda wc: f"{RESULTS}/dem/beds/{RUN_INFO[wc.run]['bed']}/bed.json",
@@ -62,13 +68,20 @@ rule dem_run:
         beds=lambda wc, input: str(Path(input.bed).parent.parent),
         rundir=lambda wc, output: str(Path(output.summary).parent),
         stale=str(BASE / "workflow" / "scripts" / "clear_stale_run.py"),
-        omp=lambda wc, threads: f"--omp {threads}" if threads > 1 and RUN_INFO[wc.run]["engine"] == "lammps" else "",
+        # the engine's options: --omp N with more than one thread per rank, --ranks N (and --mpi-launcher) with more
+        # than one rank; '' for one rank of one thread. One param under its old name, so that the shell text and
+        # params of a one-rank run are those of before ranks existed: Snakemake reruns a job whose code or params
+        # changed, and finished runs must not be redone
+        omp=lambda wc, threads: dem_run_options(wc.run, threads),
     conda:
         "../envs/aeolian.yaml"
-    threads: res("dem_run", "threads")
+    threads: lambda wc: RUN_INFO[wc.run]["ranks"] * res("dem_run", "threads")
     resources:
         mem_mb=res("dem_run", "mem_mb"),
         runtime=res("dem_run", "runtime"),
+        tasks=lambda wc: RUN_INFO[wc.run]["ranks"],
+        cpus_per_task=res("dem_run", "threads"),
+        mpi=lambda wc: DEMCFG["ranks"]["launcher"] if RUN_INFO[wc.run]["ranks"] > 1 else "",
     shell:
         "python {params.stale} {input.scene} {params.engine} {params.rundir} "
         "> {log} 2>&1 && "

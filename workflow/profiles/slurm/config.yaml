@@ -3,6 +3,9 @@
 #   snakemake --profile workflow/profiles/slurm --configfile workflow/config/paper.yaml \
 #             --default-resources slurm_account=ACCOUNT slurm_partition=PARTITION
 executor: slurm
+# the most threads one job may take (a job's threads = its MPI ranks x engine_threads; the rule's tasks and mpi
+# resources make an MPI run one job of `tasks` SLURM tasks, cpus_per_task cores each; docs/mpi.md). No rule is local.
+cores: 256
 jobs: 200
 printshellcmds: true
 rerun-incomplete: true
