@@ -4,7 +4,8 @@ the coupling's reduction.
     .venv/bin/python benchmarks/bench_mpi.py ensemble [--seeds 10007,10009,10037] [--duration 240] [--ranks 1,2]
     .venv/bin/python benchmarks/bench_mpi.py scaling [--sizes 960] [--duration 4] [--ranks 1,2]
     .venv/bin/python benchmarks/bench_mpi.py reduce [--ranks 2] [--calls 20000]
-    .venv/bin/python benchmarks/bench_mpi.py table      # the table of docs/mpi.md from the three JSON files
+    .venv/bin/python benchmarks/bench_mpi.py model      # the scaling model of docs/mpi.md from the measured parts
+    .venv/bin/python benchmarks/bench_mpi.py table [--docs docs/mpi.md]   # the tables of docs/mpi.md
 
 ensemble: the smoke scene, one run per seed and rank count (each seed its own bed, shared by its rank counts), the
 momentum budget and Q over each run's steady window; the 1-rank runs two at a time, the 2-rank runs one at a time
@@ -345,10 +346,22 @@ def main(argv=None) -> int:
                    help="MPI latency of a dedicated node (an assumption; the loaded machine's is measured)")
     m.add_argument("--entry-us", type=float, default=25.0,
                    help="the engine's entry into the coupling callback per call (docs/dem.md: ~25 us)")
-    sub.add_parser("table")
+    t = sub.add_parser("table")
+    t.add_argument("--docs", help="write the tables into this page's <!-- mpi:NAME --> blocks (docs/mpi.md)")
     args = ap.parse_args(argv)
     if args.what == "table":
-        print(table(args))
+        text = table(args)
+        if args.docs:  # the blocks between <!-- mpi:NAME --> and <!-- /mpi:NAME --> of the page
+            import re
+
+            page = Path(args.docs).read_text()
+            parts = dict(zip(("ensemble", "scaling", "model"), text.split("\n\n| ")))
+            for name, body in parts.items():
+                body = body if body.startswith("|") else "| " + body
+                page = re.sub(rf"(<!-- mpi:{name} -->\n).*?(\n<!-- /mpi:{name} -->)",
+                              lambda m: m.group(1) + body + m.group(2), page, flags=re.S)
+            Path(args.docs).write_text(page)
+        print(text)
         return 0
     result = {"ensemble": ensemble, "scaling": scaling, "reduce": reduce, "model": model}[args.what](args)
     RESULTS.mkdir(parents=True, exist_ok=True)
