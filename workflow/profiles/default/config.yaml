@@ -1,5 +1,7 @@
 # Workstation profile: local jobs, 2 cores unless --cores says otherwise.
 #   snakemake --profile workflow/profiles/default --configfile workflow/config/quick.yaml --cores 2
+# A job's threads are capped at --cores; an MPI run (dem_run, threads = ranks) takes the ranks that fit in them, so
+# no run starts more processes than cores (docs/mpi.md).
 cores: 2
 printshellcmds: true
 keep-going: false
