@@ -150,3 +150,18 @@ def test_a_two_rank_run_killed_resumes_on_one_rank(root):
     # the profiles from t = 4 span the kill: the frames of the 2-rank part counted once, with both ranks' grains
     summary = json.loads((out / "summary.json").read_text())
     _profiles_hold_every_grain_once(out, summary, resolve("smoke"))
+
+
+@pytest.mark.slow
+@pytest.mark.engine("lammps")
+def test_a_blow_up_on_two_ranks_stops_with_the_serial_message(root):
+    """The time step forced to 2/3 of the contact time (as tests/test_dem_coupled.py does on one rank): the ranks
+    lose atoms together, the launcher ends, and the run stops with the blow-up's cause and fix (exit 3), FAILED and
+    no complete output."""
+    out = root / "blowup"
+    p = _cli("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
+             "--set", "time.duration=10", "--engine-command", "timestep 0.02", "--ranks", "2")
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 3, err
+    assert "blow-up" in err and "time.dt" in err and "0.02" in err and "Traceback" not in err
+    assert (out / "FAILED").exists() and not (out / "summary.json").exists() and not (out / "DONE").exists()
