@@ -4,7 +4,7 @@
     aeolian dem scene --from NAME_OR_FILE [--set key=value ...] [--out scene.yaml]
     aeolian dem bed SCENE --engine lammps|liggghts --out BEDS_DIR
     aeolian dem deck SCENE --engine E --out DIR      render the bed and transport decks (to run by hand)
-    aeolian dem run SCENE --engine E --out RUN_DIR [--beds BEDS_DIR] [--lammps-pair granular|legacy]
+    aeolian dem run SCENE --engine E --out RUN_DIR [--beds BEDS_DIR] [--lammps-pair granular|legacy] [--ranks N]
 
 Exit codes of `dem run` (aeolian.dem.record): 0 steady mean(s) with errors; 2 bad input; 3 blow-up (FAILED says
 why); 4 complete, but a window is empty or has too few samples (the message says how long to run); 5 complete, but
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -60,6 +61,14 @@ def register(subparsers) -> None:
             q.add_argument("--no-progress", action="store_true", help="no progress bar")
             q.add_argument("--omp", type=int, default=0,
                            help="LAMMPS OpenMP threads (0: none); two were slower than one for both pair styles (BENCHMARKS.md)")
+            q.add_argument("--ranks", type=int, default=1, metavar="N",
+                           help="MPI ranks of the engine (LAMMPS only; default 1): N > 1 starts "
+                                "the mpich wheel's mpiexec -n N and splits the box along the bed (docs/mpi.md); a "
+                                "run resumes on any number of ranks")
+            q.add_argument("--mpi-launcher", metavar="COMMAND",
+                           help="with --ranks N > 1: what starts the ranks instead of the mpich wheel's mpiexec, "
+                                "e.g. 'srun --mpi=pmi2' (-n N is appended unless COMMAND has {n}); the same as "
+                                "the environment variable AEOLIAN_MPIEXEC")
             q.add_argument("--engine-command", dest="engine_commands", action="append", default=[], metavar="LINE",
                            help="an engine input line issued after the transport deck, NOT validated (expert use; "
                                 "repeatable)")
@@ -130,10 +139,12 @@ def _run(args) -> int:
                  "two threads were slower than one for pair granular and for gran/hooke/history/omp, at 1e3 and 1e4 "
                  "grains")
               + "; run one thread per run (BENCHMARKS.md, OpenMP threads per coupled run)", file=sys.stderr)
+    if args.mpi_launcher:
+        os.environ["AEOLIAN_MPIEXEC"] = args.mpi_launcher  # read by aeolian.engines.ranks.launcher
     try:
         summary = run(_load(args), args.engine, args.out, beds=args.beds, progress=not args.no_progress,
                       engine_options={"omp_threads": args.omp} if args.omp and args.engine == "lammps" else None,
-                      engine_commands=args.engine_commands, lammps_pair=args.lammps_pair)
+                      engine_commands=args.engine_commands, lammps_pair=args.lammps_pair, ranks=args.ranks)
     except BlowUp as exc:  # the message names the cause and the fix; FAILED holds it too, no summary is written
         print(f"aeolian dem run: {exc}\n(run directory {args.out}: see FAILED; no summary.json was written)",
               file=sys.stderr)
