@@ -23,10 +23,12 @@ dem:
   overrides:
     - {s_min: 2000, s_max: 2000, tau_min: 0.08, set: {contact.t_c: 0.02}}
     - {s_min: 1.0e+4, set: {wind.top: 1500.0, contact.t_c: 0.015}}
-    # s >= 1e5: the quick config's s = 2e5, v_s = 300 runs reach ~4000 d and ~420 sqrt(g d) in 300 time units;
-    # s >= 1e6 scales them to v_s = 1000 (hop heights as v_s^2, grain speeds as v_s: ~45000 d, ~1400 sqrt(g d))
-    - {s_min: 1.0e+5, set: {wind.top: 6000.0, contact.t_c: 0.006}}
-    - {s_min: 1.0e+6, set: {wind.top: 60000.0, contact.t_c: 0.002}}
+    # s >= 1e5: the quick config's s = 2e5, v_s = 300 runs reach a 6000 d top and ~540 sqrt(g d) in 300 time units;
+    # s >= 1e6 scales them to v_s = 1000 (grain speeds as v_s: ~1800 sqrt(g d)). Hop heights grow as v_s^2, to
+    # ~2e5 d there: the wind grid and the profiles are uniform up to the top, so such a top is out of reach of this
+    # config (memory); its runs' summaries report their top contacts
+    - {s_min: 1.0e+5, set: {wind.top: 20000.0, contact.t_c: 0.004}}
+    - {s_min: 1.0e+6, set: {wind.top: 60000.0, contact.t_c: 0.0015}}
   creep:
     s: [2000]
     engine: [lammps, liggghts]
