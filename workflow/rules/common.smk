@@ -217,6 +217,8 @@ for _rid, _row in zip(RUN_IDS, SWEEP_TABLE.to_dict("records") if DEM else []):
                       # digest of the whole resolved scene: a changed base scene reruns the run (params trigger)
                       "digest": hashlib.sha1(_scene.to_yaml().encode()).hexdigest()[:12]}
 BEDS = sorted({info["bed"] for info in RUN_INFO.values()})
+# the run whose scene keys a bed is made from: the first run on it
+BED_SCENE = {bed: next(rid for rid, info in RUN_INFO.items() if info["bed"] == bed) for bed in BEDS}
 
 
 def dem_run_ranks(run, threads):
