@@ -430,27 +430,9 @@ def rough_surface(x, v, radius, types, v_fast2: float, col_dx: float, col_dy: fl
     jolted by an impact somewhere) sinks with the domain's size and opens the top of the bed to the wind, and a
     salton alone in the air above a column does not lift the wind's origin. 0.0 if no grain."""
     ncol = nx * ny
-    top = np.full(ncol, -math.inf)
-    fast = np.full(ncol, math.inf)
-    for i in range(x.shape[0]):
-        if types[i] != 1:
-            continue
-        ix = min(max(int(x[i, 0] / col_dx), 0), nx - 1)
-        iy = min(max(int(x[i, 1] / col_dy), 0), ny - 1)
-        c = iy * nx + ix
-        z = x[i, 2]
-        if v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2] >= v_fast2:
-            fast[c] = min(fast[c], z - radius[i])
-        else:
-            top[c] = max(top[c], z + radius[i])
-    acc = 0.0
-    n = 0
-    for c in range(ncol):
-        h = min(fast[c], top[c]) if top[c] > -math.inf else fast[c]
-        if h < math.inf:
-            acc += h
-            n += 1
-    return acc / n if n else 0.0
+    out = np.empty(2 * ncol)
+    rough_columns(x, v, radius, types, v_fast2, col_dx, col_dy, nx, ny, out)
+    return rough_column_mean(out, ncol)
 
 
 @_jit
