@@ -65,28 +65,29 @@ def production_rate(prof: pd.DataFrame, smooth: float = SMOOTH) -> np.ndarray:
     return pgk * dvx
 
 
+def _bed_crossing(prof: pd.DataFrame, fraction: float) -> tuple[np.ndarray, float, np.ndarray, float, int]:
+    """(z, dz, phi averaged over 1 d, fraction of its largest value, the highest bin at or above it)."""
+    z, dz = _uniform(prof)
+    phi = uniform_filter1d(np.nan_to_num(prof["phi"].to_numpy(float)), _odd_bins(1.0, dz), mode="nearest")
+    level = fraction * float(np.max(phi))
+    if not level > 0:
+        raise ValueError("profile holds no grains")
+    return z, dz, phi, level, int(np.nonzero(phi >= level)[0].max())
+
+
 def dense_bed_top(prof: pd.DataFrame, fraction: float = DENSE_FRACTION) -> float:
     """Height (d) of the top of the dense bed: the highest bin whose phi, averaged over 1 d (the layering of a
     packed bed averages out), is at least ``fraction`` of the bed's volume fraction (the largest value of that
     average: the profile's grid reaches far above the bed, so a percentile of it would be the empty air's)."""
-    z, dz = _uniform(prof)
-    phi = uniform_filter1d(np.nan_to_num(prof["phi"].to_numpy(float)), _odd_bins(1.0, dz), mode="nearest")
-    phi_b = float(np.max(phi))
-    if not phi_b > 0:
-        raise ValueError("profile holds no grains")
-    return float(z[np.nonzero(phi >= fraction * phi_b)[0].max()])
+    z, _, _, _, k = _bed_crossing(prof, fraction)
+    return float(z[k])
 
 
 def bed_level(prof: pd.DataFrame, fraction: float = DENSE_FRACTION) -> float:
     """Height (d) of the bed level: where phi, averaged over 1 d, last falls through ``fraction`` of its largest
     value, interpolated linearly between the bins (so it moves smoothly with the bed, unlike :func:`dense_bed_top`,
     a bin, or the maximum of Eq. S10)."""
-    z, dz = _uniform(prof)
-    phi = uniform_filter1d(np.nan_to_num(prof["phi"].to_numpy(float)), _odd_bins(1.0, dz), mode="nearest")
-    level = fraction * float(np.max(phi))
-    if not level > 0:
-        raise ValueError("profile holds no grains")
-    k = int(np.nonzero(phi >= level)[0].max())
+    z, dz, phi, level, k = _bed_crossing(prof, fraction)
     if k + 1 >= z.size:
         return float(z[k])
     return float(z[k] + dz * (phi[k] - level) / (phi[k] - phi[k + 1]))
