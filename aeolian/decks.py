@@ -27,7 +27,7 @@ ENGINES = ("lammps", "liggghts")
 SUFFIX = {"lammps": "lmp", "liggghts": "lig"}
 TEMPLATES = Path(__file__).resolve().parent.parent / "templates"
 LOOSE_SPACING = 1.6  # d_max: the spacing of the loose lattice the bed's grains fall from (room for a random jitter)
-BED_VERSION = 3  # part of the bed hash: beds made by an earlier recipe (a regular glued row, one glued layer) are not reused
+BED_VERSION = 4  # part of the bed hash: beds of an earlier recipe (a regular glued row, one glued layer, a fixed settling time) are not reused
 # Neighbour skin in units of d_max. The lists are exact for any skin (rebuilt when a grain moved skin/2), so this is
 # speed only: saltating grains (20-30 d per time unit, 0.03-0.05 d per step) crossed a 0.1 d_max skin every ~2.5
 # steps (537 rebuilds in 1333 coupled steps, smoke restart at t = 10). Bare atom-steps per CPU second from that
@@ -128,6 +128,12 @@ def settled_grains(scene: Scene) -> int:
     return int(round(scene.n_grains * (scene.domain.bed_depth + CUT_DEPTH) / scene.domain.bed_depth))
 
 
+# A bed is at rest when its fastest grain is slower than SETTLE_SPEED sqrt(g d); the deck checks every SETTLE_CHECK
+# time units and gives up after UNDAMPED_CHECKS checks of the undamped relaxation (a fixed settling time left the
+# smoke bed still falling: its top sank by a diameter in the first time units of a run)
+SETTLE_SPEED = 0.01
+SETTLE_CHECK = 1.0
+UNDAMPED_CHECKS = 100
 GLUED_LAYERS = 2.0  # thickness of the glued slice in d_max: one random layer has holes a grain can fall through
 
 
@@ -157,15 +163,21 @@ def lattice_data(scene: Scene, ntypes: int) -> str:
 
 # ------------------------------------------------------------------------------------------------ decks
 def render_bed(scene: Scene, engine: str, lattice_file: str, out_data: str) -> str:
-    """The bed-preparation deck. Settling: viscous damping for ~sqrt(2 H) + a few hop times, then an undamped
-    relaxation; times in natural units, converted to steps with the scene's dt."""
+    """The bed-preparation deck. Settling, checked every SETTLE_CHECK time units, until the fastest grain is slower
+    than SETTLE_SPEED: under viscous damping (at most three times the fall of the cloud's top at the lightest grain's
+    terminal speed, plus 100), then undamped (at most UNDAMPED_CHECKS checks after a first 5 time units); times in
+    natural units, converted to steps with the scene's dt."""
     ctx = _base_context(scene, engine)
     a = LOOSE_SPACING * scene.grains.d_max
     per_layer = max(1, int(scene.domain.Lx // a)) * (1 if scene.domain.kind == "quasi2d" else max(1, int(scene.domain.Ly // a)))
     height = a * math.ceil(settled_grains(scene) / per_layer)
-    fall = math.sqrt(2.0 * height) + 20.0  # free fall of the top layer + time to dissipate
-    ctx.update(lattice_data=lattice_file, out_data=out_data, settle_gamma=1.0, **bed_cut(scene),
-               settle_steps=int(round(fall / scene.dt)), relax_steps=int(round(5.0 / scene.dt)))
+    gamma = 1.0  # viscous force per velocity: the lightest grain falls at most at m g / gamma
+    terminal = math.pi / 6.0 * scene.grains.d_min**3 / gamma
+    damped = 3.0 * height / terminal + 100.0
+    ctx.update(lattice_data=lattice_file, out_data=out_data, settle_gamma=gamma, **bed_cut(scene),
+               v_rest=SETTLE_SPEED, chunk=max(1, int(round(SETTLE_CHECK / scene.dt))),
+               damped_checks=int(math.ceil(damped / SETTLE_CHECK)), undamped_checks=UNDAMPED_CHECKS,
+               relax_steps=int(round(5.0 / scene.dt)))
     return _env(engine).get_template(f"bed.{SUFFIX[engine]}.j2").render(ctx)
 
 

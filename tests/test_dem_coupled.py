@@ -18,9 +18,6 @@ wind in tests/test_coupling.py.
 import json
 import os
 import signal
-import subprocess
-import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -30,6 +27,7 @@ import pytest
 from aeolian.dem import record
 from aeolian.dem.runner import run
 from aeolian.scene import resolve
+from dem_cli import dem, wait_for
 
 pytestmark = [pytest.mark.slow, pytest.mark.engine("lammps", "liggghts")]
 
@@ -182,31 +180,18 @@ def test_engines_give_the_same_flux(ensemble):
     assert max(ea / qa, eb / qb) < 0.15, per_run
 
 
-def _cli(*args, **kw):
-    cmd = [sys.executable, "-m", "aeolian.cli", "dem", *args]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
-
-
 def test_killed_run_resumes_without_gap_or_duplicate(root):
     out = root / "resume"
     sets = ["--set", "time.duration=24", "--set", "outputs.restart_every=8", "--set", "outputs.profiles.start=12"]
-    p = _cli("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
+    p = dem("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
              *sets, start_new_session=True)
-    deadline = time.monotonic() + 400
-    while time.monotonic() < deadline and p.poll() is None:  # wait past the first restart (t = 8), then kill
-        try:
-            if json.loads((out / "progress.json").read_text())["t"] >= 11.0:
-                break
-        except (OSError, ValueError, KeyError):
-            pass
-        time.sleep(0.2)
-    assert p.poll() is None, "the run ended before it could be killed"
+    wait_for(out, 11.0, p)  # past the first restart (t = 8), then kill
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     assert not (out / "DONE").exists() and not (out / "summary.json").exists() and not (out / "series.csv").exists()
     before = pd.read_csv(out / "series.csv.partial")
     assert before.t.max() >= 10.5
-    q = _cli("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
+    q = dem("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
              *sets)
     _, err = q.communicate(timeout=600)
     assert (out / "DONE").exists(), err
@@ -232,7 +217,7 @@ def test_blow_up_stops_with_cause_and_fix_and_no_complete_output(root):
     """The time step forced to 2/3 of the contact time behind the validator's back (an unvalidated engine command):
     the contact integration diverges within the first chunks."""
     out = root / "blowup"
-    p = _cli("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
+    p = dem("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
              "--set", "time.duration=10", "--engine-command", "timestep 0.02")
     _, err = p.communicate(timeout=600)
     assert p.returncode == 3, err

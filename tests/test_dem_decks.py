@@ -1,5 +1,6 @@
-"""Rendered decks (no engine): the glued layer is in no integrator, gravity, wall or drag group, both engines get the
-same contact coefficients, the lattice starts without overlaps, the hand deck and the CLI."""
+"""Rendered decks: the glued layer is in no integrator, gravity, wall or drag group, both engines get the same
+contact coefficients, the lattice starts without overlaps, the hand deck and the CLI (no engine); a prepared bed is at
+rest (each engine, one small bed)."""
 
 import re
 import numpy as np
@@ -84,6 +85,26 @@ def test_layer_order_parameter():
     flat = rng.uniform(0.0, 40.0, 4000)
     out = layering(flat, depth=(0.0, 30.0))
     assert out["layering"] < 4 * out["layering_random"]
+
+
+@pytest.mark.parametrize("engine", ["lammps", "liggghts"])
+@pytest.mark.engine
+def test_a_prepared_bed_is_at_rest(engine, tmp_path):
+    """A bed the deck wrote is settled, not a snapshot of a falling cloud with its velocities zeroed: loaded into the
+    transport deck without wind for 5 time units, no grain moves by 0.1 d and the mean of its 20 highest centres by
+    0.02 d (a bed settled for a fixed time moved 37 of 209 grains by 0.25 d or more, its top by 0.9 d)."""
+    from aeolian.dem import probes
+    from aeolian.dem.bed import prepare_bed
+    from aeolian.engines import run_in_process
+
+    scene = resolve("smoke").with_overrides({"domain.Lx": 20.0})
+    before = sorted(probes.read_bed(prepare_bed(scene, engine, tmp_path) / "bed.data"))
+    after, _ = run_in_process(engine, probes.settle, scene, before, 5.0, 5.0, timeout=600)
+    b, a = np.array([g[3:] for g in before]), np.array([g[3:] for g in sorted(after)])
+    dx = (a[:, 0] - b[:, 0] + 10.0) % 20.0 - 10.0
+    assert np.hypot(dx, a[:, 1] - b[:, 1]).max() < 0.1
+    top = lambda z: np.sort(z)[-20:].mean()
+    assert abs(top(a[:, 1]) - top(b[:, 1])) < 0.02
 
 
 def test_resume_deck_reads_the_restart_and_launches_nobody():

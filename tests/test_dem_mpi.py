@@ -14,8 +14,6 @@ which closes in every run to its own accuracy, and Q within a loose band around 
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -25,6 +23,7 @@ import pytest
 from aeolian.dem import _mpi
 from aeolian.dem.runner import check_ranks, run
 from aeolian.scene import resolve
+from dem_cli import dem, wait_for
 
 # The serial smoke runs of benchmarks/results/mpi_ensemble.json (3 seeds, 240 time units, steady windows from t ~ 100):
 # Q = 1.27 +- 0.07, single runs 1.17-1.41 (and 1.15-1.49 on 2 ranks). One 120-unit run, still near the end of the
@@ -101,14 +100,6 @@ def _profiles_hold_every_grain_once(out, summary, sc):
     assert float(np.sum(prof.phi * (prof.z_hi - prof.z_lo))) == pytest.approx(volume, rel=1e-6)
 
 
-def _cli(*args, **kw):
-    env = dict(os.environ)
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
-    cmd = [sys.executable, "-m", "aeolian.cli", "dem", *args]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, **kw)
-
-
 @pytest.mark.slow
 @pytest.mark.engine("lammps")
 def test_a_two_rank_run_killed_resumes_on_one_rank(root):
@@ -116,16 +107,8 @@ def test_a_two_rank_run_killed_resumes_on_one_rank(root):
     sets = ["--set", "time.duration=24", "--set", "outputs.restart_every=8", "--set", "outputs.profiles.start=4"]
     common = ["run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
               *sets]
-    p = _cli(*common, "--ranks", "2", start_new_session=True)
-    deadline = time.monotonic() + 400
-    while time.monotonic() < deadline and p.poll() is None:  # past the first restart (t = 8), then kill
-        try:
-            if json.loads((out / "progress.json").read_text())["t"] >= 11.0:
-                break
-        except (OSError, ValueError, KeyError):
-            pass
-        time.sleep(0.2)
-    assert p.poll() is None, "the run ended before it could be killed"
+    p = dem(*common, "--ranks", "2", start_new_session=True)
+    wait_for(out, 11.0, p)  # past the first restart (t = 8), then kill
     os.killpg(p.pid, signal.SIGKILL)  # the CLI; its launcher and ranks die with it (PR_SET_PDEATHSIG)
     p.wait()
     time.sleep(1.0)
@@ -133,7 +116,7 @@ def test_a_two_rank_run_killed_resumes_on_one_rank(root):
     n_before = len(before)
     time.sleep(1.0)
     assert len(pd.read_csv(out / "series.csv.partial")) == n_before, "ranks still write after their caller died"
-    q = _cli(*common, "--ranks", "1")
+    q = dem(*common, "--ranks", "1")
     _, err = q.communicate(timeout=600)
     assert (out / "DONE").exists(), err
     s = pd.read_csv(out / "series.csv")
@@ -159,7 +142,7 @@ def test_a_blow_up_on_two_ranks_stops_with_the_serial_message(root):
     lose atoms together, the launcher ends, and the run stops with the blow-up's cause and fix (exit 3), FAILED and
     no complete output."""
     out = root / "blowup"
-    p = _cli("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
+    p = dem("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(root / "beds"), "--no-progress",
              "--set", "time.duration=10", "--engine-command", "timestep 0.02", "--ranks", "2")
     _, err = p.communicate(timeout=600)
     assert p.returncode == 3, err

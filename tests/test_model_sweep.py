@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from aeolian.model import phase_line, solve, sweep, thresholds

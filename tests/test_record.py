@@ -21,6 +21,7 @@ from aeolian.dem import record as rec
 from aeolian.dem.record import FileLock, Locked, RunRecord
 from aeolian.scene import resolve
 from aeolian.stats import drift, mean_error
+from dem_cli import dem, wait_for
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -504,23 +505,9 @@ def test_scene_caps_the_extension_at_max_duration():
 
 
 # ------------------------------------------------------------------------------------------ engine-driven (slow)
-def _cli(*args, **kw) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "aeolian.cli", "dem", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
-
-
 def _checksums(d: Path) -> dict:
     return {str(p.relative_to(d)): hashlib.sha1(p.read_bytes()).hexdigest() for p in sorted(d.rglob("*"))
             if p.is_file()}
-
-
-def _wait_for(out: Path, t: float, p: subprocess.Popen, limit: float = 400.0, poll: float = 0.2) -> None:
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline and p.poll() is None:
-        if RunRecord(out).read_progress().get("t", 0.0) >= t:
-            return
-        time.sleep(poll)
-    raise AssertionError(f"the run ended or stalled before t = {t}: {p.poll()}")
 
 
 @pytest.mark.engine("lammps")
@@ -535,14 +522,14 @@ def test_one_writer_per_directory_and_a_killed_holder_resumes(tmp_path):
     sets = ["--set", "domain.Lx=30", "--set", "time.duration=8", "--set", "time.max_duration=40",
             "--set", "outputs.restart_every=4"]
     args = ["run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(beds), "--no-progress", *sets]
-    first = _cli(*args, start_new_session=True)
-    _wait_for(out, 5.0, first)
+    first = dem(*args, start_new_session=True)
+    wait_for(out, 5.0, first)
     os.killpg(first.pid, signal.SIGSTOP)
     try:
         before = _checksums(out)
         assert json.loads((out / "run.lock").read_text())["pid"] == first.pid
         t0 = time.monotonic()
-        second = _cli(*args)
+        second = dem(*args)
         _, err = second.communicate(timeout=120)
         assert second.returncode == rec.EXIT_LOCKED, err
         assert time.monotonic() - t0 < 30  # at once (an interpreter start), not after the first run
@@ -557,7 +544,7 @@ def test_one_writer_per_directory_and_a_killed_holder_resumes(tmp_path):
         os.killpg(first.pid, signal.SIGCONT)
     # past the restart at t ~ 11.9, inside the extension (segments end 8, 10, 12, ...); 300 grains cover a time
     # unit in a fraction of a second, so stop the run where it is seen, then kill the holder
-    _wait_for(out, 13.0, first, poll=0.01)
+    wait_for(out, 13.0, first, poll=0.01)
     os.killpg(first.pid, signal.SIGSTOP)
     assert (out / "series.csv.partial").exists() and RunRecord(out).read_progress()["t"] < 15.9, \
         "the run got past the next restart before it could be stopped"
@@ -576,7 +563,7 @@ def test_one_writer_per_directory_and_a_killed_holder_resumes(tmp_path):
         pass
     partial = pd.read_csv(out / "series.csv.partial")
     assert not (out / "DONE").exists() and partial.t.max() >= 12.5
-    again = _cli(*args)
+    again = dem(*args)
     _, err = again.communicate(timeout=600)
     summary = json.loads((out / "summary.json").read_text())
     assert again.returncode == rec.exit_code(summary) != rec.EXIT_LOCKED, err
@@ -608,7 +595,7 @@ def test_a_too_short_run_exits_4_with_its_status_and_numbers(tmp_path):
     """`dem run smoke --set time.duration=10` (the in-situ profiles start at 60): exit 4, the message says how long
     to run; every mean has its window and status, and Q is a number, not NaN."""
     out = tmp_path / "short"
-    p = _cli("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(tmp_path / "beds"),
+    p = dem("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(tmp_path / "beds"),
              "--no-progress", "--set", "domain.Lx=30", "--set", "time.duration=10")
     stdout, err = p.communicate(timeout=600)
     assert p.returncode == rec.EXIT_TOO_SHORT, err

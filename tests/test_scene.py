@@ -4,9 +4,7 @@ integration of the spring-dashpot collision."""
 import math
 import warnings
 
-import numpy as np
 import pytest
-import yaml
 from scipy.integrate import solve_ivp
 
 from aeolian.scene import EXAMPLES, Scene, example_path, hertz_restitution, resolve

@@ -58,14 +58,22 @@ def _make_bed(scene: Scene, engine: str, final: Path, timeout: float | None) -> 
     deck = decks.render_bed(scene, engine, str(tmp / "lattice.data"), str(tmp / "bed.data"))
     deck_path = tmp / f"bed.{decks.SUFFIX[engine]}"
     deck_path.write_text(deck)
-    info = run_in_process(engine, _run_bed, str(deck_path), timeout=timeout, log=str(tmp / "bed.log"))
+    try:
+        info = run_in_process(engine, _run_bed, str(deck_path), timeout=timeout, log=str(tmp / "bed.log"))
+    except Exception as exc:
+        log = tmp / "bed.log"
+        if log.exists() and "bed_not_at_rest_after" in log.read_text(errors="replace"):
+            raise RuntimeError(f"bed for scene {scene.name!r} not at rest after settling (a grain still faster than "
+                               f"{decks.SETTLE_SPEED:g} sqrt(g d)); lower time.dt or raise contact.t_c; the log: {log}"
+                               ) from exc
+        raise
     atoms = decks.read_data_atoms(tmp / "bed.data")
     glued = int((atoms["type"] == 2).sum())
     if glued == 0:
         raise RuntimeError(f"bed preparation for scene {scene.name!r} glued no grain (no centre below "
                            f"{decks.bed_cut(scene)['glue']:g} after settling); check the deck in " + str(tmp))
     meta = {"engine": engine, "hash": scene.bed_hash(), "keys": scene.bed_keys(), "n_grains": int(atoms["id"].size),
-            "n_glued": glued, "bed_top": float(atoms["z"].max()), "steps": info["steps"], "ke_final": info["ke"],
+            "n_glued": glued, "bed_top": float(atoms["z"].max()), "steps": info["steps"], "settle_time": info["time"],
             **layering(atoms["z"])}
     write_json(tmp / "bed.json", meta)
     if final.exists():
@@ -97,5 +105,4 @@ def layering(z, depth=(2.0, 8.0), periods=(0.7, 1.1)) -> dict:
 
 def _run_bed(engine, deck_path: str) -> dict:
     engine.file(deck_path)
-    v = engine.array("v")
-    return {"steps": engine.step(), "ke": float((v**2).sum()) if len(v) else 0.0}
+    return {"steps": engine.step(), "time": engine.time()}
