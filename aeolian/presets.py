@@ -20,12 +20,18 @@ import yaml
 # (tests/test_stability_validator.py).
 MEASURED_UNSTABLE_DT_OVER_TC = {"hooke": 0.35, "hertz": 0.15}
 MIN_STEPS_PER_CONTACT = {"hooke": 10, "hertz": 15}
+# `time.dt: auto` is t_c/DEFAULT_STEPS_PER_CONTACT and the validator warns above it: the coarsest step of the accuracy
+# table (benchmarks/bench_accuracy.py) at which the restitution a run averages over many contacts (the phase mean of
+# the normal and the tangential rebound's step error, largest over t_c = 0.01-0.05, both laws and both engines) stays
+# within STEP_ERROR_TOLERANCE (tests/test_stability_validator.py reads the table)
+STEP_ERROR_TOLERANCE = 0.05
+DEFAULT_STEPS_PER_CONTACT = 20
 
 PRESETS: dict[str, list[str]] = {
-    # measured (docs/presets.md, smoke scene, 70 time units, 3 seeds): Q +9.7% +- 8%, cost 0.20-0.24 x the reference
+    # soft contacts, for scoping Q only: its splash error is in docs/presets.md
     "fast": ["contact.t_c=0.05", "time.dt=auto", "coupling.every=10", "coupling.wind_every=100",
              "coupling.window=1.5", "wind.dz=0.5"],
-    # the reference numerics (t_c = 0.02, dt = t_c/30), drag refreshed every 10 steps: Q -2.7% +- 8%, 0.41-0.44 x cost
+    # stiffer contacts and a finer step than the default (docs/presets.md: what it buys and what it does not)
     "accurate": ["contact.t_c=0.02", f"time.dt={0.02 / 30!r}", "coupling.every=10", "coupling.wind_every=50",
                  "coupling.window=1.5", "wind.dz=0.25"],
 }

@@ -203,7 +203,7 @@ class Scene:
 
     @property
     def dt(self) -> float:
-        return self.contact.t_c / 20.0 if self.time.dt == "auto" else float(self.time.dt)
+        return self.contact.t_c / presets.DEFAULT_STEPS_PER_CONTACT if self.time.dt == "auto" else float(self.time.dt)
 
     @property
     def box_Ly(self) -> float:
@@ -374,13 +374,14 @@ class Scene:
                        "use gamma_t/gamma_n >= 0; 0 (no tangential dashpot) gives the same law on both engines")
         if t.dt != "auto":
             _positive("time.dt", t.dt)
-            n = presets.MIN_STEPS_PER_CONTACT[c.law]
+            n, m = presets.MIN_STEPS_PER_CONTACT[c.law], presets.DEFAULT_STEPS_PER_CONTACT
             if t.dt > c.t_c / n:
                 raise _err("time.dt", t.dt, f"the step must resolve a contact: dt <= t_c/{n} = {c.t_c / n:.4g} for "
-                           f"the {c.law} law (recommended t_c/20 = {c.t_c / 20:.4g}, or time.dt: auto)")
-            if t.dt > c.t_c / 20:
-                warnings.warn(f"scene key 'time.dt' = {t.dt} exceeds t_c/20 = {c.t_c / 20:.4g}: contacts are resolved "
-                              "by fewer than 20 steps; prefer time.dt: auto", stacklevel=2)
+                           f"the {c.law} law (recommended t_c/{m} = {c.t_c / m:.4g}, or time.dt: auto)")
+            if t.dt > c.t_c / m:
+                warnings.warn(f"scene key 'time.dt' = {t.dt} exceeds t_c/{m} = {c.t_c / m:.4g}: contacts are resolved "
+                              f"by fewer than {m} steps, the restitution misses by more than "
+                              f"{presets.STEP_ERROR_TOLERANCE:.0%} on average; prefer time.dt: auto", stacklevel=2)
         _positive("time.duration", t.duration)
         if t.max_duration is not None and not (_num(t.max_duration) and t.max_duration >= t.duration):
             raise _err("time.max_duration", t.max_duration, f"the cap of the run's extension until steady must be a "

@@ -53,3 +53,23 @@ def test_cli_refuses_before_a_run_starts(tmp_path):
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "time.dt" in proc.stderr and "t_c/10" in proc.stderr
     assert not out.exists() or not any(out.iterdir())  # nothing written: no bed, no deck, no engine
+
+
+def test_the_default_step_is_the_coarsest_within_the_tolerance_of_the_accuracy_table():
+    """`time.dt: auto` (and the warning above it) is where the measured step error of the restitution a run averages
+    over many contacts (phase mean, normal and tangential, largest over t_c, engines) crosses the tolerance, for both
+    laws: the committed accuracy table is the oracle, the constant must follow it."""
+    import json
+    from fractions import Fraction
+    from pathlib import Path
+
+    from aeolian.presets import DEFAULT_STEPS_PER_CONTACT, STEP_ERROR_TOLERANCE
+
+    rows = json.loads((Path(__file__).resolve().parents[1] / "benchmarks/results/accuracy.json").read_text())
+    worst: dict = {}
+    for r in rows["collision_step_errors"]:
+        key = (r["law"], r["frac"])
+        worst[key] = max(worst.get(key, 0.0), r["e_n_phasemean_max"], r["e_t_phasemean_max"])
+    for law in ("hooke", "hertz"):
+        within = [Fraction(f) for (lw, f), e in worst.items() if lw == law and e <= STEP_ERROR_TOLERANCE]
+        assert max(within) == Fraction(1, DEFAULT_STEPS_PER_CONTACT), (law, sorted(worst.items()))
