@@ -19,7 +19,7 @@ import numpy as np
 
 
 def make_dump(path: Path, natoms: int, nframes: int, seed: int = 0) -> None:
-    from analysis.readers import write_dump
+    from synthetic import write_dump  # benchmarks/synthetic.py: this script's folder is on sys.path
 
     rng = np.random.default_rng(seed)
     fr = []

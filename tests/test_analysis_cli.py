@@ -10,7 +10,7 @@ import pytest
 from aeolian.cli import main
 from aeolian.paper import phi_surface, transport_law
 from aeolian.profiles import ProfileAccumulator, uniform_edges
-from analysis.readers import write_dump
+from benchmarks.synthetic import write_dump
 
 
 def fake_run(d, s, tau, tau_t=0.01, lam=0.72, zb=6.05, seed=0):

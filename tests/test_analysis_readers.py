@@ -5,7 +5,8 @@ import pytest
 
 from analysis.profiles import ProfileAnalysis
 from analysis.readers import (ContactReader, DumpError, DumpIndex, contact_heights, liggghts_contact_columns,
-                              open_dump, write_dump)
+                              open_dump)
+from benchmarks.synthetic import write_dump
 
 COLS = ["id", "type", "radius", "x", "y", "z", "vx", "vy", "vz"]
 
