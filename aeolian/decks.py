@@ -171,7 +171,9 @@ def render_bed(scene: Scene, engine: str, lattice_file: str, out_data: str) -> s
     a = LOOSE_SPACING * scene.grains.d_max
     per_layer = max(1, int(scene.domain.Lx // a)) * (1 if scene.domain.kind == "quasi2d" else max(1, int(scene.domain.Ly // a)))
     height = a * math.ceil(settled_grains(scene) / per_layer)
-    gamma = 1.0  # viscous force per velocity: the lightest grain falls at most at m g / gamma
+    # viscous force per velocity: the lightest grain falls at most at m g / gamma; a weaker damping settles sooner but
+    # orders the bed more (docs/validation.md, "The bed")
+    gamma = 1.0
     terminal = math.pi / 6.0 * scene.grains.d_min**3 / gamma
     damped = 3.0 * height / terminal + 100.0
     ctx.update(lattice_data=lattice_file, out_data=out_data, settle_gamma=gamma, **bed_cut(scene),
