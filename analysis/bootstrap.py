@@ -42,7 +42,7 @@ def moving_block_weights(n: int, block_length: int, rng: np.random.Generator) ->
 
 
 def block_bootstrap(statistic: Callable[[np.ndarray], dict], n_blocks: int, *, block_length: int = 1,
-                    n_boot: int = N_BOOT, seed: int | None = 0, min_ok: float = 0.8) -> dict:
+                    n_boot: int = N_BOOT, seed: int | None = 0, min_ok: float = 0.8, robust: tuple = ()) -> dict:
     """Values and bootstrap errors of a dict-valued statistic of ``n_blocks`` time blocks.
 
     Parameters
@@ -60,6 +60,11 @@ def block_bootstrap(statistic: Callable[[np.ndarray], dict], n_blocks: int, *, b
         Seed of the random generator (reproducible errors).
     min_ok : float
         Fraction of replicates that must succeed for an error to be given (else NaN).
+    robust : tuple of str
+        Keys whose error is the replicates' median absolute deviation times 1.4826 (the standard deviation of a
+        normal core) instead of their standard deviation: for a statistic whose replicate tails are an artefact of
+        the estimator, not of the data (the skin depth: a ratio, 1/slope, fitted in a window that moves with each
+        replicate's surface).
 
     Returns
     -------
@@ -95,6 +100,8 @@ def block_bootstrap(statistic: Callable[[np.ndarray], dict], n_blocks: int, *, b
         x = x[np.isfinite(x)]
         if frac < min_ok or x.size < 10 or not np.isscalar(v):
             out[f"{k}_err"] = float("nan")
+        elif k in robust:
+            out[f"{k}_err"] = float(1.4826 * np.median(np.abs(x - np.median(x))) * corr)
         else:
             out[f"{k}_err"] = float(np.std(x, ddof=1) * corr)
     out.update(boot_ok=float(frac), n_blocks=int(n_blocks), block_length=int(block_length))
@@ -176,10 +183,10 @@ class TimeBlocks:
         return acc.profiles()
 
     def bootstrap(self, estimator: Callable[[pd.DataFrame], dict], *, block_length: int = 1, n_boot: int = N_BOOT,
-                  seed: int | None = 0) -> dict:
+                  seed: int | None = 0, robust: tuple = ()) -> dict:
         """:func:`block_bootstrap` of ``estimator(profile)`` (a dict of floats) over these blocks."""
         return block_bootstrap(lambda w: estimator(self.profile(w)), len(self), block_length=block_length,
-                               n_boot=n_boot, seed=seed)
+                               n_boot=n_boot, seed=seed, robust=robust)
 
 
 def series_blocks(t, x, block_time: float, t_start: float | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -71,7 +71,10 @@ def bed_observables(prof: pd.DataFrame, blocks: TimeBlocks | None = None, *, ski
         out["errors"] = "none: the run has no time blocks (profile_blocks.csv)"
         return out
     L = block_length(tau_int, blocks.duration / len(blocks))
-    boot = blocks.bootstrap(lambda p: bed_statistics(p, skin_window), block_length=L, n_boot=n_boot, seed=seed)
+    # lambda's error from the core of its replicates: a replicate's surface one bin off slides the fit window into
+    # the turnover to saltation and 1/slope into a tail the seeds do not show (docs/validation.md, error bars)
+    boot = blocks.bootstrap(lambda p: bed_statistics(p, skin_window), block_length=L, n_boot=n_boot, seed=seed,
+                            robust=("lambda",))
     out.update({f"{k}_err": boot[f"{k}_err"] for k in central})
     out.update(n_blocks=boot["n_blocks"], block_length=boot["block_length"], boot_ok=boot["boot_ok"],
                errors=f"block bootstrap over {boot['n_blocks']} time blocks, {L} per draw, {n_boot} replicates")

@@ -138,9 +138,9 @@ def test_bed_observables_recovered_with_calibrated_errors():
         assert np.isfinite(p).all(), k
         rms = float(np.sqrt(np.mean(p**2)))
         print(k, "pull rms", rms, "mean", np.mean(p))
-        # lambda: the bootstrap moves the fit window with each replicate's z_bed, so its error is conservative
-        # (pull rms ~0.6, an open item); it must not be understated
-        assert (0.67 if k != "lambda" else 0.0) <= rms <= 1.5, (k, rms, np.mean(p))
+        # lambda: the bootstrap moves the fit window with each replicate's z_bed; its error is the replicates'
+        # core (their standard deviation gave pull rms ~0.6, and 3x the seed scatter on real runs)
+        assert 0.67 <= rms <= 1.5, (k, rms, np.mean(p))
         assert abs(np.mean(p)) < 1.0, (k, np.mean(p))  # a bias, if any, below the quoted error
 
 
