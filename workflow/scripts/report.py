@@ -205,12 +205,13 @@ def calibration_lines(path: Path) -> list[str]:
     cal = json.loads(path.read_text())
     rows = [f"| {r['observable']} | {r['runs']} | {fmt(r['scatter'])} | {fmt(r['quoted_rms'])} | "
             f"{fmt(r.get('error_factor'))} |" for r in cal["table"]]
+    runs, analysed = cal.get("runs_commit", cal.get("commit")), cal.get("analysis_commit", cal.get("commit"))
     return ["", f"Errors of single runs (block bootstrap over time) against the scatter over {cal['table'][0]['runs']} "
-            f"seeds of one scene (the smoke scene over 600 time units: `{cal['command']}`, commit {cal['commit']}; docs/validation.md, \"Error bars "
-            "against seed scatter\"). The error factor, 1/sqrt(chi2/dof) of the seeds about their weighted mean with "
-            "their own errors, is 1 for true errors; below 1 a single run's error understates how much another seed "
-            "differs (for Q, a part of Q differs between seeds over the whole run, a slow mode or the bed itself, "
-            "which no error of one run can see), above 1 it overstates it.", "",
+            f"seeds of one scene (the smoke scene over 600 time units, runs at commit {runs}, analysed at {analysed}: "
+            f"`{cal['command']}`; docs/validation.md, \"Error bars against seed scatter\"). The error factor, "
+            "1/sqrt(chi2/dof) of the seeds about their weighted mean with their own errors, is 1 for true errors; "
+            "below 1 a single run's error understates how much another seed differs, above 1 it overstates it "
+            "(eight seeds: each factor uncertain by ~25%).", "",
             "| observable | seeds | seed scatter | quoted error (rms) | error factor |", "|---|---|---|---|---|",
             *rows, ""]
 
