@@ -12,13 +12,14 @@ bootstrap:
 run: bootstrap
 	$(VENV)/bin/snakemake --profile workflow/profiles/default --configfile workflow/config/$(CONFIG).yaml --cores $(CORES)
 
-# Two stages: the fast suite, then the slow physics checks (coupled DEM, engine cross-checks, workflow smoke run).
+# Two stages: the fast suite (one test file per core), then the slow physics checks (coupled DEM, engine
+# cross-checks, workflow smoke run), one at a time: they run their own engines side by side and time their kills.
 test: bootstrap
-	$(PY) -m pytest -m "not slow" -q
+	$(PY) -m pytest -m "not slow" -q -n $(CORES) --dist loadfile
 	$(PY) -m pytest -m slow -q || [ $$? -eq 5 ]
 
 test-fast: bootstrap
-	$(PY) -m pytest -m "not slow" -q
+	$(PY) -m pytest -m "not slow" -q -n $(CORES) --dist loadfile
 
 test-slow: bootstrap
 	$(PY) -m pytest -m slow -q
