@@ -1,14 +1,15 @@
 """Coupled LAMMPS runs on MPI ranks (docs/mpi.md): the same physics at 1 and 2 ranks, strong scaling, and the cost of
 the coupling's reduction.
 
-    .venv/bin/python benchmarks/bench_mpi.py ensemble [--seeds 10007,10009,10037] [--duration 240] [--ranks 1,2]
+    .venv/bin/python benchmarks/bench_mpi.py ensemble [--seeds 10007,10009,10037] [--duration 240] [--lx 100] [--ranks 1,2]
     .venv/bin/python benchmarks/bench_mpi.py scaling [--sizes 960] [--duration 4] [--ranks 1,2]
     .venv/bin/python benchmarks/bench_mpi.py reduce [--ranks 2] [--calls 20000]
     .venv/bin/python benchmarks/bench_mpi.py model      # the scaling model of docs/mpi.md from the measured parts
     .venv/bin/python benchmarks/bench_mpi.py table [--docs docs/mpi.md]   # the tables of docs/mpi.md
 
-ensemble: the smoke scene, one run per seed and rank count (each seed its own bed, shared by its rank counts), the
-momentum budget and Q over each run's steady window; the 1-rank runs two at a time, the 2-rank runs one at a time
+ensemble: the smoke scene (Delta_x = --lx), one run per seed and rank count (each seed its own bed, shared by its
+rank counts), the momentum budget and Q over each run's steady window, z_bed, phi(0) and lambda of its in-situ
+profiles (from half the run); the 1-rank runs two at a time, the 2-rank runs one at a time
 (never more ranks than the machine's 2 cores). -> benchmarks/results/mpi_ensemble.json
 scaling: the smoke scene with Delta_x = SIZE (~10.4 grains per unit length), a warm-up run (bed, caches), then the
 timed run of --duration at each rank count, one at a time: the loop's wall time and the CPU time of all ranks, the
@@ -33,6 +34,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
+# observables of the in-situ profiles compared between rank counts (analysis.run.summarize_run)
+PROFILE_OBSERVABLES = ("z_bed", "phi0", "lambda")
 
 
 def _meta(argv) -> dict:
@@ -59,21 +62,27 @@ def ensemble(args) -> dict:
     ranks = [int(r) for r in args.ranks.split(",")]
     rows = []
 
+    base = resolve("smoke").with_overrides([f"domain.Lx={args.lx}"] if args.lx else [])
+
     def one(seed: int, n: int) -> dict:
-        sc = resolve("smoke").with_overrides([f"time.duration={args.duration}", f"seed={seed}",
-                                              f"outputs.profiles.start={args.duration / 2}"])
+        from analysis.run import summarize_run
+
+        sc = base.with_overrides([f"time.duration={args.duration}", f"seed={seed}",
+                                  f"outputs.profiles.start={args.duration / 2}"])
         load0, t0 = os.getloadavg()[0], time.monotonic()
         s = run(sc, "lammps", root / f"r{n}-{seed}", beds=root / "beds", progress=False, ranks=n)
         b = s["budget"]
+        bed, _ = summarize_run(root / f"r{n}-{seed}")  # the profiles' observables, as the workflow takes them
         return {"seed": seed, "ranks": n, "n_grains": s["n_grains"], "t_end": s["t_end"], "tau": s["tau"],
                 "window": [s["window"]["t_start"], s["window"]["t_end"]], "Q": _est(s["Q"]),
                 "drag_fx": _est(b["drag_fx"]), "tau_f_wall": _est(b["tau_f_wall"]), "residual": _est(b["residual"]),
                 "glued_fx": _est(b["glued_fx"]), "wall_s": time.monotonic() - t0,
+                **{k: [bed.get(k), bed.get(f"{k}_err"), None] for k in PROFILE_OBSERVABLES},
                 "loop_cpu_s": s["loop_cpu_seconds_last_start"], "load": [load0, os.getloadavg()[0]]}
 
     for seed in seeds:  # the beds first, one at a time (the settling runs are serial)
         from aeolian.dem.bed import prepare_bed
-        prepare_bed(resolve("smoke").with_overrides([f"seed={seed}"]), "lammps", root / "beds")
+        prepare_bed(base.with_overrides([f"seed={seed}"]), "lammps", root / "beds")
     for n in ranks:
         with ThreadPoolExecutor(max_workers=max(1, (os.cpu_count() or 1) // n)) as pool:
             rows += list(pool.map(lambda seed: one(seed, n), seeds))
@@ -83,15 +92,16 @@ def ensemble(args) -> dict:
     for n in ranks:
         mine = [r for r in rows if r["ranks"] == n]
         out = {}
-        for key in ("Q", "residual", "drag_fx"):
-            m = np.array([r[key][0] for r in mine])
-            e = np.array([r[key][1] for r in mine])
+        for key in ("Q", "residual", "drag_fx", *PROFILE_OBSERVABLES):
+            m = np.array([r[key][0] for r in mine], float)
+            e = np.array([r[key][1] for r in mine], float)
             internal = float(np.sqrt((e ** 2).sum())) / m.size
             external = float(m.std(ddof=1)) / np.sqrt(m.size) if m.size > 1 else float("nan")
             out[key] = {"mean": float(m.mean()), "err": float(np.nanmax([internal, external])),
                         "internal": internal, "scatter": external}
         summary[str(n)] = out
-    return {**_meta(sys.argv[1:]), "scene": "smoke", "duration": args.duration, "runs": rows, "ensemble": summary,
+    return {**_meta(sys.argv[1:]), "scene": "smoke", "Lx": base.domain.Lx, "duration": args.duration, "runs": rows,
+            "ensemble": summary,
             "root": str(root)}
 
 
@@ -331,6 +341,7 @@ def main(argv=None) -> int:
     e = sub.add_parser("ensemble")
     e.add_argument("--seeds", default="10007,10009,10037")
     e.add_argument("--duration", type=float, default=240.0)
+    e.add_argument("--lx", type=float, help="domain.Lx of the smoke scene (default: the scene's 100)")
     e.add_argument("--ranks", default="1,2")
     e.add_argument("--root")
     s = sub.add_parser("scaling")
@@ -365,7 +376,8 @@ def main(argv=None) -> int:
         return 0
     result = {"ensemble": ensemble, "scaling": scaling, "reduce": reduce, "model": model}[args.what](args)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"mpi_{args.what}.json"
+    lx = getattr(args, "lx", None)
+    path = RESULTS / f"mpi_{args.what}{f'_lx{lx:g}' if lx else ''}.json"
     path.write_text(json.dumps(result, indent=1) + "\n")
     print(f"wrote {path}")
     return 0
