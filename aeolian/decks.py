@@ -39,7 +39,9 @@ NEIGHBOR_SKIN = 0.5
 def _env(engine: str) -> jinja2.Environment:
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r} is not known; use one of {list(ENGINES)}")
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES / engine)), undefined=jinja2.StrictUndefined,
+    # the engine's own templates first, then those both engines share (templates/settle_loop.j2)
+    loader = jinja2.FileSystemLoader([str(TEMPLATES / engine), str(TEMPLATES)])
+    env = jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined,
                              keep_trailing_newline=True, trim_blocks=False)
     env.globals["pairs"] = _pairs
     return env
@@ -129,8 +131,8 @@ def settled_grains(scene: Scene) -> int:
 
 
 # A bed is at rest when its fastest grain is slower than SETTLE_SPEED sqrt(g d); the deck checks every SETTLE_CHECK
-# time units and gives up after UNDAMPED_CHECKS checks of the undamped relaxation (a fixed settling time left the
-# smoke bed still falling: its top sank by a diameter in the first time units of a run)
+# time units and gives up after UNDAMPED_CHECKS checks of the undamped relaxation (why not a fixed settling time:
+# docs/validation.md, "The bed")
 SETTLE_SPEED = 0.01
 SETTLE_CHECK = 1.0
 UNDAMPED_CHECKS = 100
