@@ -12,8 +12,8 @@ import pandas as pd
 
 from aeolian import paper
 
-from .bed import (SKIN_WINDOW, bed_level, bed_surface, bed_surface_region, skin_depth, surface_stress, value_at,
-                  with_bed_frame)
+from .bed import (COARSE, SKIN_WINDOW, bed_level, bed_surface, bed_surface_region, skin_depth, surface_stress,
+                  value_at, with_bed_frame)
 from .bootstrap import N_BOOT, TimeBlocks, block_bootstrap, moving_block_weights
 
 #: the tail of the steady window whose mean transport rate tells whether transport died out
@@ -29,15 +29,16 @@ def block_length(tau_int: float, block_time: float) -> int:
     return max(1, int(math.ceil(2.0 * tau_int / block_time - 1e-9)))
 
 
-def bed_statistics(prof: pd.DataFrame, skin_window: tuple = SKIN_WINDOW) -> dict:
+def bed_statistics(prof: pd.DataFrame, skin_window: tuple = SKIN_WINDOW, region: tuple | None = None) -> dict:
     """The bed observables of one profile (absolute heights), as plain numbers.
 
-    z_bed (Eq. S10, :func:`analysis.bed.bed_surface`), phi0 = phi(0) (Eq. S4), taug0 = tau_g(0)
+    z_bed (Eq. S10, :func:`analysis.bed.bed_surface`, searched in ``region``, default
+    :func:`analysis.bed.bed_surface_region`), phi0 = phi(0) (Eq. S4), taug0 = tau_g(0)
     (:func:`analysis.bed.surface_stress`), vx0 = <v_x>(0), lambda and v0 of the creep profile (Fig. 3a,
     :func:`analysis.bed.skin_depth`; NaN if that fit fails) and Q_profile = sum phi <v_x> dz (Eq. S5).
     Raises ValueError if the profile has no Eq. S10 surface.
     """
-    zb = bed_surface(prof)
+    zb = bed_surface(prof, region=region)
     bed = with_bed_frame(prof, zb)
     tg0, _ = surface_stress(bed, 0.0)
     out = {"z_bed": zb, "phi0": value_at(bed, "phi", 0.0), "taug0": tg0, "vx0": value_at(bed, "vx", 0.0)}
@@ -71,10 +72,14 @@ def bed_observables(prof: pd.DataFrame, blocks: TimeBlocks | None = None, *, ski
         out["errors"] = "none: the run has no time blocks (profile_blocks.csv)"
         return out
     L = block_length(tau_int, blocks.duration / len(blocks))
+    # A replicate searches Eq. S10 within COARSE/2 of the run's maximum: its error is how far that maximum moves.
+    # Searched over the whole range, a replicate that repeats a few noisy blocks finds the hop layer's production
+    # at the range's top instead, which the seeds' own surfaces never do (docs/validation.md, error bars).
+    local = (max(lo, central["z_bed"] - COARSE / 2), min(hi, central["z_bed"] + COARSE / 2))
     # lambda's error from the core of its replicates: a replicate's surface one bin off slides the fit window into
     # the turnover to saltation and 1/slope into a tail the seeds do not show (docs/validation.md, error bars)
-    boot = blocks.bootstrap(lambda p: bed_statistics(p, skin_window), block_length=L, n_boot=n_boot, seed=seed,
-                            robust=("lambda",))
+    boot = blocks.bootstrap(lambda p: bed_statistics(p, skin_window, local), block_length=L, n_boot=n_boot,
+                            seed=seed, robust=("lambda",))
     out.update({f"{k}_err": boot[f"{k}_err"] for k in central})
     out.update(n_blocks=boot["n_blocks"], block_length=boot["block_length"], boot_ok=boot["boot_ok"],
                errors=f"block bootstrap over {boot['n_blocks']} time blocks, {L} per draw, {n_boot} replicates")

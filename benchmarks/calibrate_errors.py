@@ -14,6 +14,7 @@ scatter. Both are 1 for true errors (within [1/1.5, 1.5] passes; with 8 seeds ei
 DIR/calibrate_errors.json with every run, the table and the provenance.
 
     .venv/bin/python benchmarks/calibrate_errors.py --table JSON    # the table of an existing JSON, no runs
+    .venv/bin/python benchmarks/calibrate_errors.py --reanalyse --out DIR   # DIR's runs analysed again, no runs
 """
 
 from __future__ import annotations
@@ -46,10 +47,13 @@ def value(out: dict, key: str) -> tuple[float, float]:
     return float(v if v is not None else np.nan), float(out.get(f"{key}_err", np.nan) or np.nan)
 
 
-def one(root: Path, seed: int, extra: list[str]) -> dict:
+def one(root: Path, seed: int, extra: list[str], analyse_only: bool = False) -> dict:
     out = root / f"seed-{seed}"
-    run(resolve("smoke").with_overrides([*BASE, f"seed={seed}", *extra]), "lammps", out, beds=root / "beds",
-        progress=False)
+    if not analyse_only:
+        run(resolve("smoke").with_overrides([*BASE, f"seed={seed}", *extra]), "lammps", out, beds=root / "beds",
+            progress=False)
+    elif not (out / "DONE").exists():
+        raise SystemExit(f"--reanalyse: {out} is not a finished run; run the seeds first (drop --reanalyse)")
     summary, _ = summarize_run(out)
     return {"seed": seed, **{f"{k}{s}": x for k in OBSERVABLES for s, x in zip(("", "_err"), value(summary, k))},
             "Q_status": summary["Q"]["status"]}
@@ -88,6 +92,8 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (each is one engine process on one core)")
     ap.add_argument("--table", metavar="JSON", help="recompute the table of an existing calibrate_errors.json (no runs)")
+    ap.add_argument("--reanalyse", action="store_true",
+                    help="analyse the finished runs in --out again (no runs), keeping their provenance")
     args = ap.parse_args(argv)
     if args.table:
         meta = json.loads(Path(args.table).read_text())
@@ -99,13 +105,23 @@ def main(argv=None) -> int:
     root.mkdir(parents=True, exist_ok=True)
     t0, load0 = time.monotonic(), os.getloadavg()[0]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(lambda s: one(root, s, args.set), SEEDS[:args.seeds]))
+        rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse), SEEDS[:args.seeds]))
     tab = table(rows)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    meta = {"commit": commit, "command": " ".join(["python", *sys.argv]), "wall_seconds": round(time.monotonic() - t0),
+    command, wall = " ".join(["python", *sys.argv]), round(time.monotonic() - t0)
+    path = root / "calibrate_errors.json"
+    before = json.loads(path.read_text()) if path.exists() else {}
+    if args.reanalyse:  # the runs' provenance stays that of the runs
+        runs = {k: before.get(k) for k in ("runs_commit", "runs_command", "runs_wall_seconds")}
+        runs = {k: v for k, v in runs.items() if v is not None} or {
+            "runs_commit": before.get("commit"), "runs_command": before.get("command"),
+            "runs_wall_seconds": before.get("wall_seconds")}
+    else:
+        runs = {"runs_commit": commit, "runs_command": command, "runs_wall_seconds": wall}
+    meta = {"analysis_commit": commit, "command": command, "wall_seconds": wall, **runs,
             "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
             "runs": rows, "table": tab}
-    (root / "calibrate_errors.json").write_text(json.dumps(meta, indent=1))
+    path.write_text(json.dumps(meta, indent=1))
     print_table(tab)
     return 0
 
