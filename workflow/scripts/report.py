@@ -206,9 +206,12 @@ def calibration_lines(path: Path) -> list[str]:
     rows = [f"| {r['observable']} | {r['runs']} | {fmt(r['scatter'])} | {fmt(r['quoted_rms'])} | "
             f"{fmt(r.get('error_factor'))} |" for r in cal["table"]]
     runs, analysed = cal.get("runs_commit", cal.get("commit")), cal.get("analysis_commit", cal.get("commit"))
+    how = cal.get("runs_command", cal["command"])
+    if how != cal["command"]:
+        how = f"{how}`, analysed again with `{cal['command']}"
     return ["", f"Errors of single runs (block bootstrap over time) against the scatter over {cal['table'][0]['runs']} "
             f"seeds of one scene (the smoke scene over 600 time units, runs at commit {runs}, analysed at {analysed}: "
-            f"`{cal['command']}`; docs/validation.md, \"Error bars against seed scatter\"). The error factor, "
+            f"`{how}`; docs/validation.md, \"Error bars against seed scatter\"). The error factor, "
             "1/sqrt(chi2/dof) of the seeds about their weighted mean with their own errors, is 1 for true errors; "
             "below 1 a single run's error understates how much another seed differs, above 1 it overstates it "
             "(eight seeds: each factor uncertain by ~25%).", "",
