@@ -1,7 +1,7 @@
 """Are the quoted errors true? Single-run errors of Q, z_bed, phi(0), tau_g(0) and lambda against the scatter of the
 same observables over independent seeds.
 
-    .venv/bin/python benchmarks/calibrate_errors.py [--seeds 8] [--set KEY=VALUE ...] [--out DIR]
+    .venv/bin/python benchmarks/calibrate_errors.py [--seeds 8] [--set KEY=VALUE ...] [--ranks N] [--out DIR]
 
 Each seed: the smoke scene (s = 2000, tau = 0.05, Delta_x = 100, ~1,040 grains) run for 600 time units with in-situ
 profiles in time blocks from t = 60, its own bed and launch; two runs at a time; each run analysed as the workflow
@@ -11,7 +11,9 @@ the ratio quoted / scatter; and, since the runs' errors differ (a run with a sho
 which dominates an rms), the pulls: chi2/dof of the seeds about their weighted mean with their own errors, and
 ``error_factor`` = 1 / sqrt(chi2/dof), the factor by which the quoted errors would have to be divided to explain the
 scatter. Both are 1 for true errors (within [1/1.5, 1.5] passes; with 8 seeds either is uncertain by ~25%). Writes
-DIR/calibrate_errors.json with every run, the table and the provenance.
+DIR/calibrate_errors.json with every run, the table and the provenance. With ``--ranks 2`` (and ``--jobs 1``) the
+same seeds on two MPI ranks, from the same beds when DIR's ``beds`` holds them: Q and the profiles against the
+one-rank ensemble (docs/mpi.md).
 
     .venv/bin/python benchmarks/calibrate_errors.py --table JSON    # the table of an existing JSON, no runs
     .venv/bin/python benchmarks/calibrate_errors.py --reanalyse --out DIR   # DIR's runs analysed again, no runs
@@ -47,11 +49,11 @@ def value(out: dict, key: str) -> tuple[float, float]:
     return float(v if v is not None else np.nan), float(out.get(f"{key}_err", np.nan) or np.nan)
 
 
-def one(root: Path, seed: int, extra: list[str], analyse_only: bool = False) -> dict:
+def one(root: Path, seed: int, extra: list[str], analyse_only: bool = False, ranks: int = 1) -> dict:
     out = root / f"seed-{seed}"
     if not analyse_only:
         run(resolve("smoke").with_overrides([*BASE, f"seed={seed}", *extra]), "lammps", out, beds=root / "beds",
-            progress=False)
+            progress=False, ranks=ranks)
     elif not (out / "DONE").exists():
         raise SystemExit(f"--reanalyse: {out} is not a finished run; run the seeds first (drop --reanalyse)")
     summary, _ = summarize_run(out)
@@ -91,6 +93,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="results/validation/errors")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (each is one engine process on one core)")
+    ap.add_argument("--ranks", type=int, default=1,
+                    help="MPI ranks per run (docs/mpi.md); keep --jobs x --ranks within the machine's cores")
     ap.add_argument("--table", metavar="JSON", help="recompute the table of an existing calibrate_errors.json (no runs)")
     ap.add_argument("--reanalyse", action="store_true",
                     help="analyse the finished runs in --out again (no runs), keeping their provenance")
@@ -105,7 +109,7 @@ def main(argv=None) -> int:
     root.mkdir(parents=True, exist_ok=True)
     t0, load0 = time.monotonic(), os.getloadavg()[0]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse), SEEDS[:args.seeds]))
+        rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks), SEEDS[:args.seeds]))
     tab = table(rows)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     command, wall = " ".join(["python", *sys.argv]), round(time.monotonic() - t0)
@@ -118,7 +122,7 @@ def main(argv=None) -> int:
             "runs_wall_seconds": before.get("wall_seconds")}
     else:
         runs = {"runs_commit": commit, "runs_command": command, "runs_wall_seconds": wall}
-    meta = {"analysis_commit": commit, "command": command, "wall_seconds": wall, **runs,
+    meta = {"analysis_commit": commit, "command": command, "wall_seconds": wall, **runs, "ranks": args.ranks,
             "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
             "runs": rows, "table": tab}
     path.write_text(json.dumps(meta, indent=1))

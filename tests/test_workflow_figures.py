@@ -1,6 +1,6 @@
-"""DEM figure code (analysis/figures/dem.py) on synthetic tables with known answers: the collapse variables put
-points generated from the paper's laws on the paper's lines, the state classification finds the state the points
-were generated in, and every figure writes its PNG and PDF."""
+"""DEM figure code (analysis/states.py, analysis/figures/dem.py) on synthetic tables with known answers: the
+collapse variables put points generated from the paper's laws on the paper's lines, the state classification finds
+the state the points were generated in, and every figure writes its PNG and PDF."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from aeolian import paper
+from analysis import states
 from analysis.figures import dem
 
 SPLASH = {"phi_stat": 3e-3, "phi_f": 0.1, "tau_Y": 0.17}
@@ -35,15 +36,15 @@ def synthetic_runs(state="saturated", rng=None):
 
 
 def fits_of(runs):
-    return runs.groupby(dem.GROUP, as_index=False)["tau_t_true"].first().rename(columns={"tau_t_true": "tau_t"})
+    return runs.groupby(states.GROUP, as_index=False)["tau_t_true"].first().rename(columns={"tau_t_true": "tau_t"})
 
 
 @pytest.mark.parametrize("state", ["saturated", "undersaturated"])
 def test_classification_finds_the_generating_state(state):
-    runs = dem.with_threshold(synthetic_runs(state), fits_of(synthetic_runs(state)))
-    out = dem.classify_states(runs, SPLASH)
+    runs = states.with_threshold(synthetic_runs(state), fits_of(synthetic_runs(state)))
+    out = states.classify_states(runs, SPLASH)
     # the two laws cross at u*/(N_e/N_e_stat) = (19/13)^3: only where they differ by the factor is the state decidable
-    distinct = np.abs(np.log(out["V_M5"] / out["V_M6"])) >= np.log(dem.DISTINCT_FACTOR)
+    distinct = np.abs(np.log(out["V_M5"] / out["V_M6"])) >= np.log(states.DISTINCT_FACTOR)
     assert distinct.sum() >= 5
     assert (out.loc[distinct, "state"] == state).all(), out[["s", "tau", "state"]]
     assert (out.loc[~distinct, "state"] == "either").all()

@@ -2,8 +2,9 @@
 Eq. M4) and Fig. 4 (saturated and undersaturated collapse, Eqs. M5 and M6, with the minimal-model insets).
 
 Every number drawn comes from a table the analysis or the model wrote (runs.csv, fit_*.csv/json, profile CSVs, the
-model sweep); only the paper's lines (Eqs. M1, M4-M6, with the paper's constants and reported values, aeolian.paper)
-are computed here.
+model sweep), joined into the figure's table by :mod:`analysis.states` (thresholds, sustained transport, the state
+of each run); only the paper's lines (Eqs. M1, M4-M6, with the paper's constants and reported values,
+aeolian.paper) are computed here.
 
     python -m analysis.figures.dem fig1 --runs runs.csv --fits fit_transport.csv --out results/figures/fig1
 writes fig1.png and fig1.pdf (STEM.png, STEM.pdf), each through a temporary name renamed at the end.
@@ -31,13 +32,14 @@ from aeolian import paper  # noqa: E402
 from analysis.figures.model import save  # noqa: E402
 from analysis.fits import sustained_transport  # noqa: E402
 from analysis.observables import combine_runs  # noqa: E402
+from analysis.states import (classify_states, normalise_runs, splash_fit_usable, splash_parameters,  # noqa: E402
+                             transporting, with_threshold)
 
 # Symbols: closure -> marker (Fig. 1: dots/circles for the mixing-length closure, squares for fully rough);
 # engine -> edge colour (Fig. 4b: black for LAMMPS runs, green for LIGGGHTS runs); fill colour -> s.
 MARKERS = {"mixing_length": "o", "fully_rough": "s"}
 EDGES = {"lammps": "black", "liggghts": "tab:green"}
 CLOSURE_LABEL = {"mixing_length": "mixing length (Eq. S2)", "fully_rough": "fully rough (Eq. M2c)"}
-GROUP = ["s", "v_s", "drag", "closure", "engine"]
 
 
 # ---------------------------------------------------------------- tables
@@ -49,84 +51,6 @@ def column(table: pd.DataFrame, *names: str) -> pd.Series:
         if name in table.columns:
             return pd.to_numeric(table[name], errors="coerce")
     raise ValueError(f"table has none of the columns {names}; it has {list(table.columns)}")
-
-
-def normalise_runs(runs: pd.DataFrame) -> pd.DataFrame:
-    """runs.csv of `aeolian analyze collect` with the sweep table's column names (``init`` for the scene's
-    ``initial``); the values are the scene's (closure mixing_length|fully_rough, init launch|rest)."""
-    out = runs.copy()
-    if "init" not in out and "initial" in out:
-        out["init"] = out["initial"]
-    return out
-
-
-def with_threshold(runs: pd.DataFrame, fits: pd.DataFrame) -> pd.DataFrame:
-    """runs joined with the fitted tau_t of their (s, v_s, drag, closure, engine) group; excess = tau - tau_t."""
-    runs, fits = normalise_runs(runs), normalise_runs(fits)
-    keys = [k for k in GROUP if k in runs.columns and k in fits.columns]
-    fits = fits.rename(columns={"tau_t_fit": "tau_t"})
-    merged = runs.merge(fits[keys + ["tau_t"]], on=keys, how="left", suffixes=("", "_fit"))
-    merged["excess"] = merged["tau"] - merged["tau_t"]
-    return merged
-
-
-def transporting(runs: pd.DataFrame) -> pd.DataFrame:
-    """Runs above their fitted threshold whose transport was sustained (Q > 2 Q_err; a run whose transport died
-    carries no transport-law point)."""
-    return runs[np.isfinite(runs["excess"]) & (runs["excess"] > 0) & sustained_transport(runs)].reset_index(drop=True)
-
-
-def splash_fit_usable(fit: dict) -> bool:
-    """False when the Eq. M4 fit (fit_splash.json) flags itself unconstrained (status written by analysis.fits)."""
-    return fit.get("converged", True) is not False
-
-
-def splash_parameters(path: str | None) -> dict[str, float]:
-    """phi_stat(0), phi_f, tau_Y from the Eq. M4 fit (fit_splash.json); the paper's values if absent or if the
-    fit is flagged unconstrained (its parameters would turn N_e/N_e_stat into noise)."""
-    data = json.loads(Path(path).read_text()) if path else {}
-    if not path or not splash_fit_usable(data):
-        return dict(paper.SPLASH)
-    out = {}
-    for key, names in {"phi_stat": ("phi_stat", "phi_stat0"), "phi_f": ("phi_f",), "tau_Y": ("tau_Y", "tau_y")}.items():
-        for name in names:
-            if name in data:
-                value = data[name]
-                out[key] = float(value["value"] if isinstance(value, dict) else value)
-                break
-        else:
-            raise ValueError(f"{path}: no {names[0]} in the splash fit (keys: {sorted(data)})")
-    return out
-
-
-#: Eqs. M5 and M6 name a run's state only where they differ by at least this factor: the DEM and laboratory points
-#: of Fig. 4 scatter about their master curve by tens of percent, so closer laws cannot be told apart by one rate.
-DISTINCT_FACTOR = 1.5
-
-
-def classify_states(runs: pd.DataFrame, splash: dict[str, float]) -> pd.DataFrame:
-    """Add u_star, Ne_ratio, V_M5, V_M6 and the steady state each DEM run is in.
-
-    tau_g(0) = tau - tau_t as in the minimal model (main text, after Eq. M4). A run is 'undersaturated' when its
-    transport rate is closer (in log) to Eq. M6 than to Eq. M5, 'saturated' when closer to Eq. M5, and 'either'
-    where the two laws differ by less than :data:`DISTINCT_FACTOR` (near u*/(N_e/N_e_stat) = (19/13)^3 ~ 3, where
-    they cross): there the rate cannot tell the states apart and the run falls on both master curves. A `state`
-    column written by the analysis wins.
-    """
-    out = runs.copy()
-    out["u_star"] = np.sqrt(out["s"] * out["tau"])  # u* = sqrt(s tau)
-    out["Ne_ratio"] = paper.cooperative_factor(out["excess"], splash["phi_stat"], splash["phi_f"], splash["tau_Y"])
-    out["V_M5"] = paper.saturated_velocity(out["u_star"], out["Ne_ratio"])
-    out["V_M6"] = paper.undersaturated_velocity(out["u_star"], out["Ne_ratio"])
-    if "state" not in out.columns:
-        x = out["excess"].clip(lower=1e-12)
-        q = out["Q"].clip(lower=1e-12)
-        d5 = np.abs(np.log(q / paper.transport_law(x, 0.0, out["V_M5"])))  # Eq. M1a with Eq. M5
-        d6 = np.abs(np.log(q / paper.transport_law(x, 0.0, out["V_M6"])))  # Eq. M1a with Eq. M6
-        state = np.where(d6 < d5, "undersaturated", "saturated")
-        apart = np.abs(np.log(out["V_M5"] / out["V_M6"])) >= np.log(DISTINCT_FACTOR)
-        out["state"] = np.where(apart, state, "either")
-    return out
 
 
 # ---------------------------------------------------------------- drawing helpers

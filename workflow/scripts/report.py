@@ -54,8 +54,8 @@ def table(rows: list[str]) -> list[str]:
 
 def dem_numbers(files: dict[str, Path], creep_runs: list[str]) -> dict[str, list[str]]:
     """Rows of the number tables of the DEM figures, from the fits and tables of the analysis."""
-    from analysis.figures.dem import (DISTINCT_FACTOR, classify_states, splash_fit_usable, splash_parameters,
-                                      transporting, with_threshold)
+    from analysis.states import (DISTINCT_FACTOR, classify_states, splash_fit_usable, splash_parameters,
+                                 transporting, with_threshold)
 
     runs = pd.read_csv(files["runs"])
     fits = pd.read_csv(files["fit_transport"])
