@@ -26,9 +26,10 @@ drag stops it within ~0.3 d); fully rough, z_s + z0 with z_s the uppermost heigh
 slower than 0.1 u*, bounded by the top of the slow packing (:func:`aeolian.kernels.rough_surface`), averaged over
 ``coupling.window``.
 
-It also samples the diagnostics of the time series (Q, moving grains, glued-layer force, total drag, surface fluid
-stress) and guards against blow-ups (NaN, runaway speeds): the first failure is kept in :attr:`Coupler.failure`
-and the runner stops with it. Natural units: d = rho_p = g~ = 1; fluid density 1/s; stresses per bed area.
+The same compiled pass sums the time series (Q, moving grains, glued-layer force, total drag; one pass over the
+grains instead of two) and guards against blow-ups (NaN, runaway speeds): the first failure is kept in
+:attr:`Coupler.failure` and the runner stops with it. What else watches the run (the in-situ profiles and the mean
+wind, :class:`ProfileSampler`) is an observer the coupler calls, not part of it. Natural units: d = rho_p = g~ = 1; fluid density 1/s; stresses per bed area.
 
 Under MPI (``comm``: an mpi4py communicator of more than one rank, docs/mpi.md) each rank's coupler sees only its
 own grains: the drag goes to them alone, and what the wind needs from all grains is added across the ranks, in one
@@ -67,7 +68,7 @@ class Coupler:
     the drag the fluid has collected since its last step, z_s and the counters.
     """
 
-    def __init__(self, scene: Scene, profiles=None, comm=None):
+    def __init__(self, scene: Scene, observers=(), comm=None):
         self.scene = scene
         self.s, self.tau, self.nu = scene.fluid.s, scene.fluid.tau, scene.nu
         self.law = scene.drag_triple
@@ -106,11 +107,9 @@ class Coupler:
         self._sums = np.zeros(len(kernels.COUPLE_SUMS))  # time-series sums since the last row, added by the kernel
         self.v2max = 0.0  # the highest grain speed squared the coupling has seen (the run's summary reports it)
         self.failure: str | None = None
-        self.profiles = profiles  # optional aeolian.profiles.ProfileAccumulator fed in-situ
-        self.profile_every_calls = 0  # set with `profiles` by the runner: a frame every this many calls
-        self.profile_start_step = 0
-        self.wind_sums = np.zeros((2, nb + 1))  # u_x and tau_f on the edges, summed over the wind updates since
-        self.wind_updates = 0  # profile_start_step (with the in-situ profiles): the run's mean wind (wind_profile)
+        # observers of the loop (ProfileSampler): on_call(coupler, engine, x, v, radius, forces) every call after the
+        # drag, on_wind(coupler, engine) after every wind step; their state() is saved with the coupler's
+        self.observers = list(observers)
         kernels.warm_up()  # here, not in the first call of the run's loop
         self.tau_f = np.full(nb, self.tau)  # fluid shear stress on the cells between the edges after the last step
         self.tau_wall = self.tau  # the fluid stress on the wall (the bottom of the wind) after the last step
@@ -226,9 +225,8 @@ class Coupler:
         z = x[:, 2]
         if self._rough:
             self.zsema += self.zs_weight * (self.surface_zs(x, v, radius, types) - self.zsema)
-        if self.profiles is not None and self.profile_every_calls and self.calls % self.profile_every_calls == 0 \
-                and engine.step() >= self.profile_start_step:
-            self.profiles.add_frame(z, radius, v, fx=forces[:, 0], t=engine.step() * self.scene.dt)
+        for ob in self.observers:
+            ob.on_call(self, engine, x, v, radius, forces)
         self.calls += 1
         if self.calls % self.wind_calls == 0:
             if self.comm is None:
@@ -236,24 +234,9 @@ class Coupler:
             else:
                 self._reduce_for_wind(z, radius)
             self.update_wind()
-            if self.profiles is not None and engine.step() >= self.profile_start_step:
-                self.wind_sums[0] += self._u
-                self.wind_sums[1, :-1] += self.tau_f  # a cell's stress on its lower edge; tau at the top
-                self.wind_sums[1, -1] += self.tau
-                self.wind_updates += 1
+            for ob in self.observers:
+                ob.on_wind(self, engine)
         return forces
-
-    def wind_profile(self):
-        """The mean wind over the in-situ profile window, a DataFrame on the wind grid's edges: z, u_x, tau_f (the
-        fluid stress of the cell above each edge; tau at the top) and tau_g = tau - tau_f, in steady state the drag on
-        the grains above z per bed area (Eq. M2c). None without profiles or before their window."""
-        if not self.wind_updates:
-            return None
-        import pandas as pd
-
-        u, tf = self.wind_sums / self.wind_updates
-        return pd.DataFrame({"z": self.edges, "u": u, "tau_f": tf, "tau_g": self.tau - tf,
-                             "updates": self.wind_updates})
 
     def _cells(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Wind-grid cell k of each height (clipped to the grid) and the fraction (z - z_k)/dz in [0, 1]."""
@@ -386,7 +369,7 @@ class Coupler:
         return out
 
     _STATE = ("u", "edge_sums", "calls_since_step", "zsema", "calls", "z_s", "z_b", "z_w", "tau_f", "tau_wall",
-              "v2max", "wind_sums", "wind_updates")
+              "v2max")
 
     def state(self) -> dict:
         """The coupling state; under MPI the whole run's (collective: the ranks' edge sums added, the top speed
@@ -395,13 +378,15 @@ class Coupler:
         if self.comm is not None:
             self.comm.Allreduce(self._MPI.IN_PLACE, edge_sums, op=self._MPI.SUM)
             self.v2max = self.comm.allreduce(self.v2max, op=self._MPI.MAX)
-        return {"u": self.u.copy(), "edge_sums": edge_sums, "calls_since_step": self._calls_since_step,
-                "zsema": self.zsema, "calls": self.calls, "z_s": self.z_s, "z_b": self.z_b, "z_w": self.z_w,
-                "tau_f": self.tau_f.copy(), "tau_wall": self.tau_wall, "v2max": self.v2max,
-                "wind_sums": self.wind_sums.copy(), "wind_updates": self.wind_updates}
+        out = {"u": self.u.copy(), "edge_sums": edge_sums, "calls_since_step": self._calls_since_step,
+               "zsema": self.zsema, "calls": self.calls, "z_s": self.z_s, "z_b": self.z_b, "z_w": self.z_w,
+               "tau_f": self.tau_f.copy(), "tau_wall": self.tau_wall, "v2max": self.v2max}
+        for ob in self.observers:
+            out.update(ob.state())
+        return out
 
     def load_state(self, st: dict) -> None:
-        missing = sorted(set(self._STATE) - set(st))
+        missing = sorted(set(self._STATE).union(*(ob.STATE for ob in self.observers)) - set(st))
         if missing:
             raise ValueError(f"the saved coupling state lacks {missing}: the restart was written by another version "
                              "of the coupling loop; start a new run directory")
@@ -416,9 +401,65 @@ class Coupler:
         self.z_s, self.z_b, self.z_w = float(st["z_s"]), float(st["z_b"]), float(st["z_w"])
         self.tau_f = np.asarray(st["tau_f"], float)
         self.tau_wall, self.v2max = float(st["tau_wall"]), float(st["v2max"])
+        self._params[_Z_ZERO] = self.z_w
+        for ob in self.observers:
+            ob.load_state(st)
+
+
+class ProfileSampler:
+    """Observer of the coupling loop: the in-situ height profiles and the mean wind over the same window.
+
+    Parameters
+    ----------
+    accumulator : aeolian.profiles.ProfileAccumulator
+        Takes a frame of this rank's grains (z, radius, v, the drag's x component) every ``every_calls`` coupling
+        calls from step ``start_step`` on.
+    edges : ndarray
+        The wind grid's edges (:attr:`Coupler.edges`).
+    every_calls, start_step : int
+        The frame interval in coupling calls and the first step of the window (``outputs.profiles``).
+
+    The wind is the same on every rank, so its sums need no reduction; they are part of the restart state
+    (keys :attr:`STATE`, saved and loaded with the coupler's).
+    """
+
+    STATE = ("wind_sums", "wind_updates")
+
+    def __init__(self, accumulator, edges: np.ndarray, every_calls: int, start_step: int):
+        self.accumulator = accumulator
+        self.edges = np.asarray(edges, float)
+        self.every_calls, self.start_step = max(1, int(every_calls)), int(start_step)
+        self.wind_sums = np.zeros((2, self.edges.size))  # u_x and tau_f on the edges, summed over the wind steps
+        self.wind_updates = 0
+
+    def on_call(self, coupler: Coupler, engine, x, v, radius, forces) -> None:
+        if coupler.calls % self.every_calls == 0 and engine.step() >= self.start_step:
+            self.accumulator.add_frame(x[:, 2], radius, v, fx=forces[:, 0], t=engine.step() * coupler.scene.dt)
+
+    def on_wind(self, coupler: Coupler, engine) -> None:
+        if engine.step() >= self.start_step:
+            self.wind_sums[0] += coupler.u
+            self.wind_sums[1, :-1] += coupler.tau_f  # a cell's stress on its lower edge; tau at the top
+            self.wind_sums[1, -1] += coupler.tau
+            self.wind_updates += 1
+
+    def wind_profile(self, tau: float):
+        """The mean wind over the profile window, a DataFrame on the wind grid's edges: z, u_x, tau_f (the fluid
+        stress of the cell above each edge; tau at the top) and tau_g = tau - tau_f, in steady state the drag on the
+        grains above z per bed area (Eq. M2c). None before the window."""
+        if not self.wind_updates:
+            return None
+        import pandas as pd
+
+        u, tf = self.wind_sums / self.wind_updates
+        return pd.DataFrame({"z": self.edges, "u": u, "tau_f": tf, "tau_g": tau - tf, "updates": self.wind_updates})
+
+    def state(self) -> dict:
+        return {"wind_sums": self.wind_sums.copy(), "wind_updates": self.wind_updates}
+
+    def load_state(self, st: dict) -> None:
         self.wind_sums[:] = st["wind_sums"]
         self.wind_updates = int(st["wind_updates"])
-        self._params[_Z_ZERO] = self.z_w
 
 
 def solve_nodes(edges: np.ndarray, fine_top: float, stretch: float = 1.1) -> np.ndarray:

@@ -25,7 +25,7 @@ A run directory holds (complete only when ``DONE`` exists; ``summary.json`` and 
     profiles.csv             in-situ height profiles (aeolian.profiles columns), if outputs.profiles.every > 0
     profile_blocks.csv       the same resolved in time blocks (column `block`), when the accumulator provides them
     wind_profile.csv         the mean wind over the profile window on the wind grid: z, u, tau_f, tau_g
-                             (Coupler.wind_profile; tau_g = tau - tau_f, in steady state the drag above z)
+                             (ProfileSampler.wind_profile; tau_g = tau - tau_f, in steady state the drag above z)
     dumps/atoms.<step>.dump  per-atom dumps (id type radius x y z vx vy vz), if outputs.atoms.every > 0
     dumps/contacts.<step>.local  per-contact dumps, if outputs.contacts.every > 0
     restart/                 engine restart + coupling state (restart.<step>, state.<step>.npz; the last two kept)
@@ -560,7 +560,7 @@ class RunRecord:
     def write_profiles(self, accumulator, wind=None) -> None:
         """Write profiles.csv from a :class:`~aeolian.profiles.ProfileAccumulator`, profile_blocks.csv when it
         resolves its profiles in time blocks (``block_time`` > 0), and wind_profile.csv from `wind`
-        (the DataFrame of :meth:`aeolian.coupling.Coupler.wind_profile`, if not None)."""
+        (the DataFrame of :meth:`aeolian.coupling.ProfileSampler.wind_profile`, if not None)."""
         write_table(accumulator.profiles(), self.profiles_path)
         if getattr(accumulator, "block_time", 0.0) > 0:
             write_table(accumulator.block_profiles(), self.profile_blocks_path)

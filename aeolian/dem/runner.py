@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from aeolian import decks
-from aeolian.coupling import BlowUp, Coupler
+from aeolian.coupling import BlowUp, Coupler, ProfileSampler
 from aeolian.dem import _mpi
 from aeolian.dem import record as rec
 from aeolian.dem.bed import prepare_bed
@@ -248,7 +248,14 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
     if par:
         last = comm.bcast(last, root=0)
     profiles = _make_profiles(scene)
-    coupler = Coupler(scene, profiles, comm=comm if par else None)
+    coupler = Coupler(scene, comm=comm if par else None)
+    dt = scene.dt
+    every = scene.coupling.every
+    sampler = None
+    if profiles is not None:
+        sampler = ProfileSampler(profiles, coupler.edges, int(round(scene.outputs.profiles.every / (dt * every))),
+                                 int(round(scene.outputs.profiles.start / dt)))
+        coupler.observers.append(sampler)
     if last is None:
         atoms = decks.read_data_atoms(bed_data)
         ids = decks.launch_selection(scene, atoms["id"], atoms["z"], atoms["type"])
@@ -270,9 +277,7 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
             pst = {k[2:]: v for k, v in state.items() if k.startswith("p_")}
             if not root:  # the saved sums are the whole run's: rank 0 takes them (_mpi.merged_profiles)
                 pst = _mpi.zero_profile_sums(pst)
-            coupler.profiles = profiles = ProfileAccumulator.from_state(pst)
-    dt = scene.dt
-    every = scene.coupling.every
+            sampler.accumulator = profiles = ProfileAccumulator.from_state(pst)
     chunk = chunk_steps(scene)
     restart_every = max(chunk, chunk * int(round(scene.outputs.restart_every / (dt * chunk))))
     # The engine writes its restarts inside the run (output `restart N`): a `write_restart` between chunks would
@@ -286,9 +291,6 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
     if root:
         deck_path.write_text(_hand_deck(deck, scene, engine.name, out))
     engine.commands(deck.splitlines())
-    if profiles is not None:
-        coupler.profile_every_calls = max(1, int(round(scene.outputs.profiles.every / (dt * every))))
-        coupler.profile_start_step = int(round(scene.outputs.profiles.start / dt))
     engine.set_external_force("mobile", coupler, every)
     ends = segment_ends(scene)
     k = next((i for i, e in enumerate(ends) if e >= engine.step()), len(ends) - 1)  # the segment this start is in
@@ -318,7 +320,7 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
                     record.write_progress({"t": engine.step() * dt, "step": engine.step(), "dt": engine.dt(),
                                            "v_max": math.sqrt(coupler.v2max), "t_target": ends[k] * dt})
                 if engine.step() % restart_every == 0 and engine.step() < ends[k]:
-                    _save_state(engine.step(), coupler, rdir, comm if par else None)
+                    _save_state(engine.step(), coupler, sampler, rdir, comm if par else None)
             if k == len(ends) - 1:
                 break
             window = rec.steady_window(record.read_series(partial=True)) if root else None
@@ -332,7 +334,7 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
                       f"{window.t_start:g}); the run goes on to t = {ends[k] * dt:g} (time.max_duration = "
                       f"{scene.duration_cap:g})", flush=True)
             if engine.step() % restart_every == 0:  # the engine wrote this step's restart: pair it
-                _save_state(engine.step(), coupler, rdir, comm if par else None)
+                _save_state(engine.step(), coupler, sampler, rdir, comm if par else None)
     if root:
         kept = {f"restart.{step}" for step in _restarts(rdir)}
         for p in rdir.glob("restart.*"):  # the engine's restart at the last step, which no state file pairs
@@ -342,7 +344,7 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
     if profiles is not None:
         merged = _mpi.merged_profiles(profiles, comm) if par else profiles
         if root:
-            record.write_profiles(merged, coupler.wind_profile())
+            record.write_profiles(merged, sampler.wind_profile(scene.fluid.tau))
     elapsed, cpu = time.monotonic() - t0, time.process_time() - cpu0
     work = engine.natoms() * (engine.step() - s0)
     result = {"natoms": engine.natoms(), "step": engine.step(), "t": engine.step() * dt, "extensions": k,
@@ -423,11 +425,12 @@ def _series_row(engine, coupler: Coupler, scene: Scene) -> dict:
             "tau_f_wall": tau_w, "z_w": z_w, "top_hits": int(m["top_hits"])}
 
 
-def _save_state(step: int, coupler: Coupler, rdir: Path, comm=None) -> None:
-    """The coupling state next to the engine's restart of `step`; the pair counts only once the state file exists.
-    Under MPI (`comm`) collective: the whole run's state (the same on every rank), written by rank 0."""
+def _save_state(step: int, coupler: Coupler, sampler: ProfileSampler | None, rdir: Path, comm=None) -> None:
+    """The coupling state (its observers' included) and the profiles' sums next to the engine's restart of `step`;
+    the pair counts only once the state file exists. Under MPI (`comm`) collective: the whole run's state (the same
+    on every rank), written by rank 0."""
     state = {f"c_{k}": np.asarray(v) for k, v in coupler.state().items()}
-    profiles = coupler.profiles
+    profiles = sampler.accumulator if sampler is not None else None
     if comm is not None and profiles is not None:
         profiles = _mpi.merged_profiles(profiles, comm)
     if comm is not None and comm.Get_rank() != 0:
