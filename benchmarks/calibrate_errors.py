@@ -17,6 +17,7 @@ one-rank ensemble (docs/mpi.md).
 
     .venv/bin/python benchmarks/calibrate_errors.py --table JSON    # the table of an existing JSON, no runs
     .venv/bin/python benchmarks/calibrate_errors.py --reanalyse --out DIR   # DIR's runs analysed again, no runs
+    .venv/bin/python benchmarks/calibrate_errors.py --compare A.json B.json  # two ensembles (e.g. 1 and 2 ranks)
 """
 
 from __future__ import annotations
@@ -79,6 +80,34 @@ def table(rows: list[dict]) -> list[dict]:
     return out
 
 
+def compare(a: dict, b: dict) -> list[dict]:
+    """Per observable, the mean of each ensemble with its standard error (seed scatter / sqrt(runs)), B - A and
+    that difference in combined standard errors; paired by seed where both hold it (same bed and launch), the mean
+    paired difference and its standard error too."""
+    out = []
+    for k in OBSERVABLES:
+        va = {r["seed"]: r[k] for r in a["runs"] if np.isfinite(r[k])}
+        vb = {r["seed"]: r[k] for r in b["runs"] if np.isfinite(r[k])}
+        xa, xb = np.array(list(va.values())), np.array(list(vb.values()))
+        ma, mb = xa.mean(), xb.mean()
+        ea, eb = xa.std(ddof=1) / np.sqrt(xa.size), xb.std(ddof=1) / np.sqrt(xb.size)
+        d = np.array([vb[s] - va[s] for s in va if s in vb])
+        out.append({"observable": k, "A": ma, "A_err": ea, "n_A": int(xa.size), "B": mb, "B_err": eb,
+                    "n_B": int(xb.size), "B_minus_A": mb - ma, "pull": (mb - ma) / np.hypot(ea, eb),
+                    "paired": int(d.size), "paired_mean": float(d.mean()) if d.size else np.nan,
+                    "paired_err": float(d.std(ddof=1) / np.sqrt(d.size)) if d.size > 1 else np.nan})
+    return out
+
+
+def print_compare(rows: list[dict], a: str, b: str) -> None:
+    print(f"A = {a}, B = {b}\n\n| observable | A | B | B - A | (B - A) / combined error | paired B - A |\n"
+          "|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['observable']} | {r['A']:.4g} +- {r['A_err']:.2g} ({r['n_A']}) | {r['B']:.4g} +- "
+              f"{r['B_err']:.2g} ({r['n_B']}) | {r['B_minus_A']:+.3g} | {r['pull']:+.2f} | "
+              f"{r['paired_mean']:+.3g} +- {r['paired_err']:.2g} ({r['paired']} seeds) |")
+
+
 def print_table(tab: list[dict]) -> None:
     print("| observable | runs | mean | seed scatter | quoted error (rms) | quoted / scatter | chi2/dof | error factor |\n"
           "|---|---|---|---|---|---|---|---|")
@@ -98,7 +127,12 @@ def main(argv=None) -> int:
     ap.add_argument("--table", metavar="JSON", help="recompute the table of an existing calibrate_errors.json (no runs)")
     ap.add_argument("--reanalyse", action="store_true",
                     help="analyse the finished runs in --out again (no runs), keeping their provenance")
+    ap.add_argument("--compare", nargs=2, metavar=("A", "B"), help="compare two calibrate_errors.json ensembles")
     args = ap.parse_args(argv)
+    if args.compare:
+        a, b = (json.loads(Path(p).read_text()) for p in args.compare)
+        print_compare(compare(a, b), *args.compare)
+        return 0
     if args.table:
         meta = json.loads(Path(args.table).read_text())
         meta["table"] = table(meta["runs"])
