@@ -56,9 +56,9 @@ def _pairs(grain: float, wall: float) -> str:
 
 
 LAMMPS_PAIRS = ("granular", "legacy")  # pair granular | gran/<law>/history (1.5x faster): one law, two levers
-# Transport decks take pair granular: r - delta/2 in the torque, LIGGGHTS' lever, and LIGGGHTS' Q within 2 +- 3% over
-# 36 seeds; the legacy style (r) gives a Q 9.5 +- 3% higher (docs/dem.md, "LAMMPS against LIGGGHTS"). Beds settle
-# at rest, where overlaps are ~1e-3 d and the lever does not matter: they keep the faster legacy style.
+# Transport decks take pair granular: r - delta/2 in the torque, LIGGGHTS' lever, and LIGGGHTS' Q; the legacy style
+# (r) gives a higher Q (measured: BENCHMARKS.md, "Engine agreement"). Beds settle at rest, where overlaps are ~1e-3 d
+# and the lever does not matter: they keep the faster legacy style.
 TRANSPORT_PAIR = "granular"
 
 
