@@ -36,6 +36,8 @@ from pathlib import Path
 RESULTS = Path(__file__).resolve().parent / "results"
 # observables of the in-situ profiles compared between rank counts (analysis.run.summarize_run)
 PROFILE_OBSERVABLES = ("z_bed", "phi0", "lambda")
+PROFILE_LABELS = {"z_bed": "z_bed", "phi0": "phi(0)", "lambda": "lambda"}
+PROFILE_DIGITS = {"z_bed": "4g", "phi0": "3g", "lambda": "3g"}
 
 
 def _meta(argv) -> dict:
@@ -294,15 +296,17 @@ def table(args) -> str:
     scal = json.loads((RESULTS / "mpi_scaling.json").read_text())
     red = json.loads((RESULTS / "mpi_reduce.json").read_text())
     mod = json.loads((RESULTS / "mpi_model.json").read_text())
-    out = ["| ranks | runs | Q | residual (drag + tau_f_wall - tau)/tau | drag / tau | load (1 min) |",
-           "|---|---|---|---|---|---|"]
+    prof = [k for k in PROFILE_OBSERVABLES if k in next(iter(ens["ensemble"].values()))]
+    out = ["| ranks | runs | Q | residual (drag + tau_f_wall - tau)/tau | drag / tau | "
+           + "".join(f"{PROFILE_LABELS[k]} | " for k in prof) + "load (1 min) |", "|---|---|---|---|---|" + "---|" * len(prof)]
     tau = ens["runs"][0]["tau"]
     for n, e in ens["ensemble"].items():
         mine = [r for r in ens["runs"] if str(r["ranks"]) == n]
         loads = [x for r in mine for x in r["load"]]
         out.append(f"| {n} | {len(mine)} | {e['Q']['mean']:.3f} +- {e['Q']['err']:.3f} | {e['residual']['mean']:+.4f} +- "
                    f"{e['residual']['err']:.4f} | {e['drag_fx']['mean'] / tau:.4f} +- {e['drag_fx']['err'] / tau:.4f} | "
-                   f"{min(loads):.1f}-{max(loads):.1f} |")
+                   + "".join(f"{e[k]['mean']:.{PROFILE_DIGITS[k]}} +- {e[k]['err']:.2g} | " for k in prof)
+                   + f"{min(loads):.1f}-{max(loads):.1f} |")
     out += ["", "| grains | ranks | steps | loop wall s | CPU s (all ranks) | wall speed-up | wind reductions | "
             "per reduction ms | engine step ms | load (1 min) |", "|---|---|---|---|---|---|---|---|---|---|"]
     base = {r["n_grains"]: r["wall_loop_from_rate_s"] for r in scal["rows"] if r["ranks"] == 1}
