@@ -2,7 +2,7 @@
 the coupling's reduction.
 
     .venv/bin/python benchmarks/bench_mpi.py ensemble [--seeds 10007,10009,10037] [--duration 240] [--lx 100] [--ranks 1,2]
-    .venv/bin/python benchmarks/bench_mpi.py scaling [--sizes 960] [--duration 4] [--ranks 1,2]
+    .venv/bin/python benchmarks/bench_mpi.py scaling [--sizes 960] [--duration 4] [--ranks 1,2] [--tile]
     .venv/bin/python benchmarks/bench_mpi.py reduce [--ranks 2] [--calls 20000]
     .venv/bin/python benchmarks/bench_mpi.py model      # the scaling model of docs/mpi.md from the measured parts
     .venv/bin/python benchmarks/bench_mpi.py table [--docs docs/mpi.md]   # the tables of docs/mpi.md
@@ -14,7 +14,8 @@ profiles (from half the run); the 1-rank runs two at a time, the 2-rank runs one
 scaling: the smoke scene with Delta_x = SIZE (~10.4 grains per unit length), a warm-up run (bed, caches), then the
 timed run of --duration at each rank count, one at a time: the loop's wall time and the CPU time of all ranks, the
 wind-solve reductions (count and wall time, the wait for the slowest rank included) and the load average at the
-start and end of each row. -> benchmarks/results/mpi_scaling.json
+start and end of each row; with --tile the larger sizes run on the first size's bed repeated along x (a settled bed
+of 1e5 grains takes ~30 min of one idle core to make). -> benchmarks/results/mpi_scaling.json
 reduce: the coupling's wind-solve Allreduce alone (the scene's array: 3 (n+1) + n doubles, n wind cells) repeated
 --calls times on --ranks ranks of the mpich wheel's mpiexec: the communication cost per call without the engine.
 -> benchmarks/results/mpi_reduce.json
@@ -119,6 +120,12 @@ def scaling(args) -> dict:
     for size, duration in zip(sizes, durations):
         base = resolve("smoke").with_overrides([f"domain.Lx={size}", "outputs.profiles.every=0",
                                                 f"outputs.restart_every={100 * duration}"])
+        if args.tile and size > sizes[0]:  # the first size's settled bed repeated along x (it is periodic there)
+            from aeolian.dem.bed import bed_dir, prepare_bed
+
+            first = resolve("smoke").with_overrides([f"domain.Lx={sizes[0]}"])
+            tile_bed(prepare_bed(first, "lammps", root / "beds"), bed_dir(base, "lammps", root / "beds"),
+                     size / sizes[0])
         run(base.with_overrides([f"time.duration={duration / 4}"]), "lammps", root / f"warm-{size:g}",
             beds=root / "beds", progress=False)  # the bed and warm caches
         for n in (int(r) for r in args.ranks.split(",")):
@@ -136,6 +143,46 @@ def scaling(args) -> dict:
                          **s.get("mpi_last_start", {}), **_lammps_times(root / f"t-{size:g}-{n}")})
             print(json.dumps(rows[-1]), flush=True)
     return {**_meta(sys.argv[1:]), "scene": "smoke", "rows": rows, "root": str(root)}
+
+
+def tile_bed(src: Path, dst: Path, copies: float) -> None:
+    """A settled bed `copies` times as long: the bed of `src` (bed.data, bed.json) repeated along x, where it is
+    periodic, so the copies join as the bed joins itself; written to `dst` as a bed of its own (bed.json says
+    `tiled_from`). For timing only: a settled bed of 1e5 grains takes ~30 min of one idle core to make."""
+    import re
+
+    k = int(round(copies))
+    if k < 1 or abs(k - copies) > 1e-9 or (dst / "bed.json").exists():
+        if k < 1 or abs(k - copies) > 1e-9:
+            raise SystemExit(f"--tile: {copies:g} copies of the first size's bed; give sizes that are whole multiples")
+        return
+    lines = (src / "bed.data").read_text().splitlines()
+    n = int(next(ln.split()[0] for ln in lines if ln.endswith(" atoms")))
+    lo, hi = (float(x) for x in next(ln for ln in lines if ln.endswith("xlo xhi")).split()[:2])
+    at = lines.index(next(ln for ln in lines if ln.startswith("Atoms"))) + 2
+    vel = lines.index("Velocities") + 2
+    atoms, velocities = lines[at:at + n], lines[vel:vel + n]
+    out = [lines[0], "", f"{k * n} atoms", *[ln for ln in lines[3:at - 2] if not ln.endswith(" atoms")
+                                            and not ln.endswith("xlo xhi")], f"{lo} {lo + k * (hi - lo)} xlo xhi",
+           "", lines[at - 2], ""]
+    for c in range(k):
+        for ln in atoms:
+            f = ln.split()
+            f[0] = str(int(f[0]) + c * n)
+            f[4] = repr(float(f[4]) + c * (hi - lo))
+            out.append(" ".join(f))
+    out += ["", "Velocities", ""]
+    for c in range(k):
+        out += [re.sub(r"^\d+", lambda m: str(int(m.group(0)) + c * n), ln) for ln in velocities]
+    tmp = dst.with_name(dst.name + ".tiling")
+    tmp.mkdir(parents=True, exist_ok=True)
+    (tmp / "bed.data").write_text("\n".join(out) + "\n")
+    meta = json.loads((src / "bed.json").read_text())
+    meta["keys"]["domain"]["Lx"] = k * meta["keys"]["domain"]["Lx"]
+    meta.update(hash=dst.name.split("-", 1)[1], n_grains=k * meta["n_grains"], n_glued=k * meta["n_glued"],
+                tiled_from={"bed": src.name, "copies": k})
+    (tmp / "bed.json").write_text(json.dumps(meta, indent=2))
+    tmp.rename(dst)
 
 
 def _lammps_times(rundir: Path) -> dict:
@@ -353,6 +400,8 @@ def main(argv=None) -> int:
     s.add_argument("--duration", default="4", help="time units per size (a comma list, one per size)")
     s.add_argument("--ranks", default="1,2")
     s.add_argument("--root")
+    s.add_argument("--tile", action="store_true",
+                   help="larger sizes on the first size's bed repeated along x (whole multiples), not settled anew")
     r = sub.add_parser("reduce")
     r.add_argument("--ranks", default="2")
     r.add_argument("--calls", type=int, default=20000)
