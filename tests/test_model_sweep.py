@@ -45,46 +45,48 @@ def test_saturated_has_the_smaller_phi_s(grid):
     assert (both.saturated < both.undersaturated).all()
 
 
-def test_static_collapse_away_from_the_fold(grid):
-    """Measured: V/(13 u*^(2/3)) in 0.798-1.104 for tau >= 2 tau_c over the whole grid (this model, tau_t of the
-    extrapolated saturated branch); the fold region is the next test."""
+#: the paper's collapse band of Eqs. M5 and M6 (Fig. 2: the model's states within 0.8-1.25 of the laws)
+PAPER_BAND = (0.8, 1.25)
+
+
+def test_static_collapse_holds_the_paper_band_except_at_the_fold(grid):
+    """Eq. M5 with static splash (X = 1) over the whole Fig. 2 grid: within the paper's band except (i) at the fold
+    tau_c of v_s = 10^2, where Q jumps and V = Q/(tau - tau_t) with the extrapolated saturated branch's tau_t is
+    large (above the band, the gap this model has from the paper there), and (ii) at v_s = 10^1.5, tau = 10 tau_t,
+    where V/(13 u*^(2/3)) = 0.798, within 1% below the band's edge (tolerance 1%)."""
     r, d = _ratio(grid, "static", "saturated", 13.0, 2 / 3)
-    far = d.tau >= 2 * d.tau_c
-    assert r[far].between(0.79, 1.11).all()
+    fold = d.tau < 1.1 * d.tau_c
+    assert r[~fold].between(PAPER_BAND[0] * 0.99, PAPER_BAND[1]).all()
+    outside = ~r.between(*PAPER_BAND)
+    assert (r[fold & outside] > PAPER_BAND[1]).all() and set(d.v_s[fold & outside].round()) == {100.0}
+    assert (r[outside & ~fold] >= PAPER_BAND[0] * 0.99).all()
 
 
-def _paper_band(reason, *case):
-    return pytest.param(*case, marks=pytest.mark.xfail(strict=True, reason=reason), id=f"{case[0]}-{case[1]}")
-
-
-@pytest.mark.parametrize("splash, state, coef, power", [
-    _paper_band("measured (n_tau = 24) V/(13 u*^(2/3)) = 0.798-1.616 over the Fig. 2 grid (static, saturated); > 1.25 "
-                "only within 1.1 tau_c of the fold at v_s = 10^2 (Q ~ sqrt(tau - tau_c) above the extrapolated "
-                "tau_t), 0.798 at v_s = 10^1.5, 10 tau_t", "static", "saturated", 13.0, 2 / 3),
-    _paper_band("measured (n_tau = 24) V/(13 (u*/X)^(2/3)) = 0.81-7.6 (tau_g(0) of the model; 0.81-6.1 with "
-                "tau_g(0) = tau - tau_t): fails for v_s = 10^1.5, 10^2 at small s where X -> 34; 0.83-1.20 for "
-                "v_s >= 10^2.5", "cooperative", "saturated", 13.0, 2 / 3),
-    _paper_band("measured (n_tau = 24) V/(19 (u*/X)^(1/3)) = 0.486-1.199 (undersaturated, cooperative): 0.82-1.20 "
-                "for v_s <= 10^2, 0.66-1.10 at 10^2.5, 0.49-0.83 at 10^3", "cooperative", "undersaturated", 19.0,
-                1 / 3),
-])
-def test_collapse_whole_grid_paper(grid, splash, state, coef, power):
-    """Eqs. M5 (saturated, static X = 1) and M6 (undersaturated) within the paper's 0.8-1.25 over the whole grid."""
-    r, _ = _ratio(grid, splash, state, coef, power)
-    assert r.between(0.8, 1.25).all()
+def test_cooperative_collapse_leaves_the_paper_band_only_where_the_model_provably_differs(grid):
+    """Where this model differs from the paper's Fig. 2 collapse (the model is verified against the Supplement's
+    equations; the paper's band is not reached everywhere): Eq. M5 (saturated) rises above the band only at
+    v_s <= 10^2, where Q jumps at tau_c and X = N_e/N_e_stat -> 1 + phi_f/phi_stat(0) ~ 34 at small s; Eq. M6
+    (undersaturated) falls below it only at v_s >= 10^2.5, where the salton impacts just above the ejection
+    limit and its V hardly follows u* (test_undersaturated_speed_does_not_follow_u_star). Both gaps exist."""
+    r, d = _ratio(grid, "cooperative", "saturated", 13.0, 2 / 3)
+    out = ~r.between(*PAPER_BAND)
+    assert out.any() and (d.v_s[out] < 101).all() and (r[out] > PAPER_BAND[1]).all()
+    r, d = _ratio(grid, "cooperative", "undersaturated", 19.0, 1 / 3)
+    out = ~r.between(*PAPER_BAND)
+    assert out.any() and (d.v_s[out] > 300).all() and (r[out] < PAPER_BAND[0]).all()
 
 
 def test_cooperative_eq_m6_for_small_settling_velocity(grid):
     """Where Eq. M6 holds in this model: measured 0.82-1.20 for v_s <= 10^2."""
     r, d = _ratio(grid, "cooperative", "undersaturated", 19.0, 1 / 3)
-    assert r[d.v_s <= 100.5].between(0.8, 1.25).all()
+    assert r[d.v_s <= 100.5].between(*PAPER_BAND).all()
 
 
 def test_cooperative_eq_m5_where_transport_starts_from_zero(grid):
     """Where Eq. M5 holds over the whole tau range: v_s >= 10^2.5, the no-jump regime (Q -> 0 at tau_c = tau_t),
     measured 0.830-1.203. Its failures sit at v_s <= 10^2, where Q jumps at tau_c."""
     r, d = _ratio(grid, "cooperative", "saturated", 13.0, 2 / 3)
-    assert r[d.v_s > 300].between(0.8, 1.25).all()
+    assert r[d.v_s > 300].between(*PAPER_BAND).all()
 
 
 def test_cooperative_threshold_is_the_static_one_only_without_jump(grid):
