@@ -243,7 +243,10 @@ def test_smoke_end_to_end(tmp_path):
     assert (ok["Q"] > 0).all() and (ok["s"] > 1).all() and (ok["tau"] > ok["tau_t"] * 0.999).all()
     static = ok[(ok["splash"] == "static") & (ok["state"] == "saturated")]
     assert len(static) >= 10
-    assert 6 < float(np.median(static["V"] / static["u_star"] ** (2 / 3))) < 26  # Fig. 2: 13
+    # Eq. M5 with static splash in the paper's band 0.8-1.25 away from the fold (Fig. 2; within 1% below the band at
+    # v_s = 10^1.5, 10 tau_t, and above it at the fold: tests/test_model_sweep.py)
+    far = static[static["tau"] >= 1.1 * static["tau_c"]]
+    assert len(far) >= 5 and (far["V"] / (13 * far["u_star"] ** (2 / 3))).between(0.8 * 0.99, 1.25).all()
     for name in ("phase_line", "stability", "scenarios"):
         table = pd.read_csv(results / "model" / f"{name}.csv")
         assert len(table) >= 10, name
@@ -252,7 +255,9 @@ def test_smoke_end_to_end(tmp_path):
     assert len(line) >= 10
     _finite(line, ["phi_s", "R"])
 
-    # DEM: one row per sweep row, sustained transport, Q within a decade of Eq. M1
+    # DEM, wiring only (one seed per row, 60-120 time units: no run is a measurement; the DEM physics is checked by
+    # the budget, closure and bed tests of test_dem_coupled.py and on the validation page): one row per sweep row,
+    # sustained transport, finite fits of the right sign and order
     runs = pd.read_csv(results / "dem" / "runs.csv")
     sweep = pd.read_csv(SMOKE_SWEEP, sep="\t")
     assert len(runs) == len(sweep)
