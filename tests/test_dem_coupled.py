@@ -170,7 +170,11 @@ def _engine_flux(runs) -> tuple[float, float]:
 
 def test_engines_give_the_same_flux(ensemble):
     """LAMMPS and LIGGGHTS on the smoke scene: the same mean Q over three seeds each, within two combined standard
-    errors."""
+    errors. Three seeds resolve a ~30% difference only: this checks that both engines run the same coupled scene.
+    The contact detail that moved Q by 8-10% between the engines (the lever in the torque) is resolved where it
+    can be, contact by contact (test_contacts.py: test_impacts_follow_the_contact_law,
+    test_legacy_pair_takes_the_radius_as_lever, test_engines_splash_alike_on_one_bed), and over 36 seeds in
+    BENCHMARKS.md, "Engine agreement"."""
     (qa, ea), (qb, eb) = (_engine_flux(ensemble[e]) for e in ENGINES)
     per_run = {e: [(round(r["Q"]["mean"], 4), round(r["Q"]["err"], 4), r["Q"]["status"]) for r, _ in ensemble[e]]
                for e in ENGINES}
