@@ -142,10 +142,11 @@ def main(argv=None) -> int:
     root = Path(args.out)
     root.mkdir(parents=True, exist_ok=True)
     t0, load0 = time.monotonic(), os.getloadavg()[0]
+    # the commit the runs start from (the code each engine child imports), not the one at their end
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks), SEEDS[:args.seeds]))
     tab = table(rows)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     command, wall = " ".join(["python", *sys.argv]), round(time.monotonic() - t0)
     path = root / "calibrate_errors.json"
     before = json.loads(path.read_text()) if path.exists() else {}
