@@ -308,7 +308,7 @@ def model(args) -> dict:
     lam = smoke.n_grains / (smoke.domain.Lx * (smoke.domain.Ly if smoke.domain.kind == "3d" else 1.0))
     ghosts = 2 * (1.0 + decks.NEIGHBOR_SKIN) * smoke.grains.d_max * lam  # per rank, quasi-2D split along x
     r2 = red["rows"][0]
-    latencies = {"measured_loaded": r2["small_seconds_per_call"], "assumed_dedicated": args.latency_us * 1e-6}
+    latencies = {"measured_here": r2["small_seconds_per_call"], "assumed_dedicated": args.latency_us * 1e-6}
     big = r2["seconds_per_call"]  # the wind array's Allreduce on 2 ranks (one round, loaded)
     out = {"a_cpu_s_per_grain_step": a, "s_per_step": s, "every": every, "wind_every": wind_every,
            "wind_allreduce_2ranks_s": big, "latency": latencies, "ghosts_per_rank": ghosts,
@@ -345,7 +345,7 @@ def table(args) -> str:
     mod = json.loads((RESULTS / "mpi_model.json").read_text())
     prof = [k for k in PROFILE_OBSERVABLES if k in next(iter(ens["ensemble"].values()))]
     out = ["| ranks | runs | Q | residual (drag + tau_f_wall - tau)/tau | drag / tau | "
-           + "".join(f"{PROFILE_LABELS[k]} | " for k in prof) + "load (1 min) |", "|---|---|---|---|---|" + "---|" * len(prof)]
+           + "".join(f"{PROFILE_LABELS[k]} | " for k in prof) + "load (1 min) |", "|---|---|---|---|---|" + "---|" * (len(prof) + 1)]
     tau = ens["runs"][0]["tau"]
     for n, e in ens["ensemble"].items():
         mine = [r for r in ens["runs"] if str(r["ranks"]) == n]
@@ -378,10 +378,10 @@ def table(args) -> str:
                        f"{c['grains_per_rank']:.0f} | {c['efficiency']:.2f} | {c['speedup']:.1f} |")
     out += ["", f"a = {1e6 * mod['a_cpu_s_per_grain_step']:.3f} us per grain-step (CPU), s = "
             f"{1e6 * mod['s_per_step']:.1f} us per step, ghosts {mod['ghosts_per_rank']:.0f} per rank; half "
-            f"efficiency below {mod['grains_per_rank_half_efficiency_measured_loaded']:.0f} grains per rank "
+            f"efficiency below {mod['grains_per_rank_half_efficiency_measured_here']:.0f} grains per rank "
             f"({mod['grains_per_rank_half_efficiency_assumed_dedicated']:.0f} at l = "
             f"{1e6 * mod['latency']['assumed_dedicated']:.0f} us), 80% below "
-            f"{mod['grains_per_rank_80pct_efficiency_measured_loaded']:.0f} "
+            f"{mod['grains_per_rank_80pct_efficiency_measured_here']:.0f} "
             f"({mod['grains_per_rank_80pct_efficiency_assumed_dedicated']:.0f})."]
     return "\n".join(out)
 
