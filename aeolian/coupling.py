@@ -29,7 +29,8 @@ slower than 0.1 u*, bounded by the top of the slow packing (:func:`aeolian.kerne
 The same compiled pass sums the time series (Q, moving grains, glued-layer force, total drag; one pass over the
 grains instead of two) and guards against blow-ups (NaN, runaway speeds): the first failure is kept in
 :attr:`Coupler.failure` and the runner stops with it. What else watches the run (the in-situ profiles and the mean
-wind, :class:`ProfileSampler`) is an observer the coupler calls, not part of it. Natural units: d = rho_p = g~ = 1; fluid density 1/s; stresses per bed area.
+wind, :class:`ProfileSampler`) is an observer the coupler calls, not part of it. Natural units: d = rho_p = g~ = 1;
+fluid density 1/s; stresses per bed area.
 
 Under MPI (``comm``: an mpi4py communicator of more than one rank, docs/mpi.md) each rank's coupler sees only its
 own grains: the drag goes to them alone, and what the wind needs from all grains is added across the ranks, in one

@@ -152,9 +152,9 @@ def tile_bed(src: Path, dst: Path, copies: float) -> None:
     import re
 
     k = int(round(copies))
-    if k < 1 or abs(k - copies) > 1e-9 or (dst / "bed.json").exists():
-        if k < 1 or abs(k - copies) > 1e-9:
-            raise SystemExit(f"--tile: {copies:g} copies of the first size's bed; give sizes that are whole multiples")
+    if k < 1 or abs(k - copies) > 1e-9:
+        raise SystemExit(f"--tile: {copies:g} copies of the first size's bed; give sizes that are whole multiples")
+    if (dst / "bed.json").exists():
         return
     lines = (src / "bed.data").read_text().splitlines()
     n = int(next(ln.split()[0] for ln in lines if ln.endswith(" atoms")))
@@ -345,7 +345,8 @@ def table(args) -> str:
     mod = json.loads((RESULTS / "mpi_model.json").read_text())
     prof = [k for k in PROFILE_OBSERVABLES if k in next(iter(ens["ensemble"].values()))]
     out = ["| ranks | runs | Q | residual (drag + tau_f_wall - tau)/tau | drag / tau | "
-           + "".join(f"{PROFILE_LABELS[k]} | " for k in prof) + "load (1 min) |", "|---|---|---|---|---|" + "---|" * (len(prof) + 1)]
+           + "".join(f"{PROFILE_LABELS[k]} | " for k in prof) + "load (1 min) |",
+           "|---" * (6 + len(prof)) + "|"]
     tau = ens["runs"][0]["tau"]
     for n, e in ens["ensemble"].items():
         mine = [r for r in ens["runs"] if str(r["ranks"]) == n]

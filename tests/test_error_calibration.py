@@ -1,7 +1,8 @@
 """The errors the runs quote agree with the scatter of independent seeds (docs/validation.md, "Error bars against seed
 scatter"). The runs are too long for a test (eight seeds of 600 time units, ~19 min on two cores); the test reads
-their committed record, `docs/validation/calibrate_errors.json` (`benchmarks/calibrate_errors.py`), and recomputes the
-check from the per-run values, so a re-analysis that makes any error untrue fails here."""
+their committed record, `docs/validation/calibrate_errors.json`, and recomputes the check from the per-run values
+with the benchmark's own table (`benchmarks/calibrate_errors.py`), so a re-analysis that makes any error untrue fails
+here."""
 
 import json
 from pathlib import Path
@@ -9,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from benchmarks.calibrate_errors import OBSERVABLES, table
+
 RECORD = Path(__file__).resolve().parents[1] / "docs" / "validation" / "calibrate_errors.json"
-OBSERVABLES = ("Q", "z_bed", "phi0", "taug0", "lambda")  # the observables issue 17 asks true errors of
 BAND = (1 / 1.5, 1.5)  # the factor by which a quoted error may differ from the scatter of eight seeds
 
 
@@ -26,7 +28,6 @@ def test_quoted_errors_explain_the_seed_scatter(runs, key):
     v = np.array([r[key] for r in runs], float)
     e = np.array([r[f"{key}_err"] for r in runs], float)
     assert v.size >= 8 and np.all(np.isfinite(v)) and np.all(e > 0), "eight seeds, each with a value and an error"
-    w = 1.0 / e**2
-    chi2_dof = np.sum(w * (v - np.sum(w * v) / np.sum(w)) ** 2) / (v.size - 1)
-    factor = 1.0 / np.sqrt(chi2_dof)  # > 1: the quoted errors are too large by this factor
+    row = next(r for r in table(runs) if r["observable"] == key)
+    factor = row["error_factor"]  # 1 / sqrt(chi2/dof); > 1: the quoted errors are too large by this factor
     assert BAND[0] <= factor <= BAND[1], f"{key}: quoted errors off by a factor {factor:.2f}"

@@ -251,7 +251,7 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
     coupler = Coupler(scene, comm=comm if par else None)
     dt = scene.dt
     every = scene.coupling.every
-    sampler = None
+    sampler = None  # the in-situ profiles' observer; its accumulator is the run's profiles from here on
     if profiles is not None:
         sampler = ProfileSampler(profiles, coupler.edges, int(round(scene.outputs.profiles.every / (dt * every))),
                                  int(round(scene.outputs.profiles.start / dt)))
@@ -272,12 +272,12 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
         with np.load(state_file, allow_pickle=False) as st:
             state = {k: st[k] for k in st.files}
         coupler.load_state({k[2:]: v for k, v in state.items() if k.startswith("c_")})
-        if profiles is not None and "p_sums" in state:
+        if sampler is not None and "p_sums" in state:
             from aeolian.profiles import ProfileAccumulator
             pst = {k[2:]: v for k, v in state.items() if k.startswith("p_")}
             if not root:  # the saved sums are the whole run's: rank 0 takes them (_mpi.merged_profiles)
                 pst = _mpi.zero_profile_sums(pst)
-            sampler.accumulator = profiles = ProfileAccumulator.from_state(pst)
+            sampler.accumulator = ProfileAccumulator.from_state(pst)
     chunk = chunk_steps(scene)
     restart_every = max(chunk, chunk * int(round(scene.outputs.restart_every / (dt * chunk))))
     # The engine writes its restarts inside the run (output `restart N`): a `write_restart` between chunks would
@@ -341,8 +341,8 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
             if p.name not in kept:
                 p.unlink()
         record.finish_series()
-    if profiles is not None:
-        merged = _mpi.merged_profiles(profiles, comm) if par else profiles
+    if sampler is not None:
+        merged = _mpi.merged_profiles(sampler.accumulator, comm) if par else sampler.accumulator
         if root:
             record.write_profiles(merged, sampler.wind_profile(scene.fluid.tau))
     elapsed, cpu = time.monotonic() - t0, time.process_time() - cpu0
