@@ -14,8 +14,8 @@ profiles (from half the run); the 1-rank runs two at a time, the 2-rank runs one
 scaling: the smoke scene with Delta_x = SIZE (~10.4 grains per unit length), a warm-up run (bed, caches), then the
 timed run of --duration at each rank count, one at a time: the loop's wall time and the CPU time of all ranks, the
 wind-solve reductions (count and wall time, the wait for the slowest rank included) and the load average at the
-start and end of each row; with --tile the larger sizes run on the first size's bed repeated along x (a settled bed
-of 1e5 grains takes ~30 min of one idle core to make). -> benchmarks/results/mpi_scaling.json
+start and end of each row; with --tile the larger sizes run on the first size's bed repeated along x (settling a
+1e5-grain bed of its own is slow: docs/mpi.md, "Scaling"). -> benchmarks/results/mpi_scaling.json
 reduce: the coupling's wind-solve Allreduce alone (the scene's array: 3 (n+1) + n doubles, n wind cells) repeated
 --calls times on --ranks ranks of the mpich wheel's mpiexec: the communication cost per call without the engine.
 -> benchmarks/results/mpi_reduce.json
@@ -148,7 +148,7 @@ def scaling(args) -> dict:
 def tile_bed(src: Path, dst: Path, copies: float) -> None:
     """A settled bed `copies` times as long: the bed of `src` (bed.data, bed.json) repeated along x, where it is
     periodic, so the copies join as the bed joins itself; written to `dst` as a bed of its own (bed.json says
-    `tiled_from`). For timing only: a settled bed of 1e5 grains takes ~30 min of one idle core to make."""
+    `tiled_from`). For timing only, where settling a large bed of its own would cost more than the timed runs."""
     import re
 
     k = int(round(copies))

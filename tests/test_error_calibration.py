@@ -1,5 +1,5 @@
 """The errors the runs quote agree with the scatter of independent seeds (docs/validation.md, "Error bars against seed
-scatter"). The runs are too long for a test (eight seeds of 600 time units, ~19 min on two cores); the test reads
+scatter"). The runs are too long for a test (eight seeds of 600 time units: their cost is on that page); the test reads
 their committed record, `docs/validation/calibrate_errors.json`, and recomputes the check from the per-run values
 with the benchmark's own table (`benchmarks/calibrate_errors.py`), so a re-analysis that makes any error untrue fails
 here."""
