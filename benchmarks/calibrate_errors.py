@@ -38,7 +38,8 @@ from aeolian.dem.runner import run
 from aeolian.scene import resolve
 from analysis.run import summarize_run
 
-SEEDS = (10007, 10009, 10037, 10039, 10061, 10067, 10069, 10079, 10091, 10093, 10099, 10103)
+SEEDS = (10007, 10009, 10037, 10039, 10061, 10067, 10069, 10079, 10091, 10093, 10099, 10103, 10111, 10133, 10139,
+         10141)  # primes above 10000
 BASE = ["time.duration=600", "outputs.profiles.start=60", "outputs.restart_every=1000"]
 OBSERVABLES = ("Q", "z_bed", "phi0", "taug0", "lambda")
 
