@@ -14,9 +14,10 @@ run: bootstrap
 
 # Two stages: the fast suite (one test file per core), then the slow physics checks (coupled DEM, engine
 # cross-checks, workflow smoke run), one at a time: they run their own engines side by side and time their kills.
+# The slow stage lists its 15 slowest tests: where CI's 25-minute budget goes.
 test: bootstrap
 	$(PY) -m pytest -m "not slow" -q -n $(CORES) --dist loadfile
-	$(PY) -m pytest -m slow -q || [ $$? -eq 5 ]
+	$(PY) -m pytest -m slow -q --durations=15 || [ $$? -eq 5 ]
 
 test-fast: bootstrap
 	$(PY) -m pytest -m "not slow" -q -n $(CORES) --dist loadfile
