@@ -1,10 +1,11 @@
 """Throughput of the analysis: profiles from dumps (fast path against MDAnalysis' plain DumpReader) and the in-situ
 cost of the binning kernel against a LAMMPS run step.
 
-    .venv/bin/python benchmarks/bench_analysis.py [--atoms 2000] [--frames 100] [--insitu 1000,4000]
+    .venv/bin/python benchmarks/bench_analysis.py [--atoms 2000] [--frames 100] [--insitu 1000,4000] [--out DIR]
 
 Prints atom-frames per second and ratios, measured side by side in one process (the machine is shared: absolute
-numbers move with the load, ratios much less). No assertion: numbers only.
+numbers move with the load, ratios much less). No assertion: numbers only. Writes OUT/bench_analysis.json
+(benchmarks/record.py).
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+
+from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 
 def make_dump(path: Path, natoms: int, nframes: int, seed: int = 0) -> None:
@@ -41,7 +44,7 @@ def best_of(fn, repeat: int) -> float:
     return min(t)
 
 
-def bench_dumps(natoms: int, nframes: int, repeat: int) -> None:
+def bench_dumps(rec: Record, natoms: int, nframes: int, repeat: int) -> None:
     import MDAnalysis as mda
 
     from analysis.profiles import ProfileAnalysis
@@ -81,16 +84,20 @@ def bench_dumps(natoms: int, nframes: int, repeat: int) -> None:
         for _ in range(repeat):
             for name, fn in paths:
                 res[name] = min(res[name], best_of(fn, 1))
-        print(f"dump: {natoms} atoms x {nframes} frames = {af:.3g} atom-frames, {path.stat().st_size / 1e6:.1f} MB"
-              f" (best of {repeat} interleaved rounds)")
+        mb = path.stat().st_size / 1e6
+        table = rec.table("dumps", f"dump: {natoms} atoms x {nframes} frames = {af:.3g} atom-frames, {mb:.1f} MB "
+                          f"(best of {repeat} interleaved rounds)", [("path", ""), ("atom-frames/s", ".3g"), ("s", ".3f")])
         for name, t in res.items():
-            print(f"  {name:36s} {af / t:12.3e} atom-frames/s  ({t:.3f} s)")
+            table.add(name, af / t, t)
         base = res["MDAnalysis DumpReader, read only"]
-        print(f"  ratio fast path + profiles / MDAnalysis plain reader: {base / res['fast path + profiles']:.1f}x")
-        print(f"  ratio fast path + profiles / MDAnalysis + profiles:   "
-              f"{res['MDAnalysis backend + profiles'] / res['fast path + profiles']:.1f}x")
+        ratios = {"plain": base / res["fast path + profiles"],
+                  "mdanalysis_profiles": res["MDAnalysis backend + profiles"] / res["fast path + profiles"],
+                  "two_processes": base / res["fast path + profiles, 2 processes"]}
+        print(f"  ratio fast path + profiles / MDAnalysis plain reader: {ratios['plain']:.1f}x")
+        print(f"  ratio fast path + profiles / MDAnalysis + profiles:   {ratios['mdanalysis_profiles']:.1f}x")
         print(f"  ratio fast path + profiles on 2 processes / MDAnalysis plain reader (1 process): "
-              f"{base / res['fast path + profiles, 2 processes']:.1f}x")
+              f"{ratios['two_processes']:.1f}x")
+        rec.values(atoms=natoms, frames=nframes, dump_mb=mb, repeat=repeat, fast_over=ratios)
 
 
 # ---------------------------------------------------------------- in-situ: kernel per frame vs engine steps
@@ -147,16 +154,17 @@ def insitu_target(engine, n: int, chunks: int = 60, every: int = 100) -> dict:
             "diff_s": float(diff.mean()), "diff_err_s": float(diff.std(ddof=1) / np.sqrt(m))}
 
 
-def bench_insitu(sizes: list[int]) -> None:
+def bench_insitu(rec: Record, sizes: list[int]) -> None:
     from aeolian.engines import run_in_process
 
-    print("in-situ: LAMMPS gran/hooke/history settling bed, one frame binned every 100 steps")
+    table = rec.table("insitu", "in-situ: LAMMPS gran/hooke/history settling bed, one frame binned every 100 steps "
+                      "(engine.array x3 + add_frame per frame)",
+                      [("grains", "d"), ("steps", "d"), ("chunk ms", ".2f"), ("frame us", ".1f"),
+                       ("frame / chunk", ".2%"), ("paired chunks, with - without a frame", "+.2%"), ("+-", ".2%")])
     for n in sizes:
         r = run_in_process("lammps", insitu_target, n, timeout=600)
         c = r["chunk_s"]
-        print(f"  {n:6d} grains: {r['every']} steps {c * 1e3:7.2f} ms; engine.array x3 + add_frame per frame "
-              f"{r['frame_s'] * 1e6:6.1f} us ({100 * r['frame_s'] / c:.2f} %); paired chunks with - without a frame "
-              f"{100 * r['diff_s'] / c:+.2f} % +- {100 * r['diff_err_s'] / c:.2f} %")
+        table.add(n, r["every"], c * 1e3, r["frame_s"] * 1e6, r["frame_s"] / c, r["diff_s"] / c, r["diff_err_s"] / c)
 
 
 def main() -> None:
@@ -165,10 +173,13 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--insitu", default="1000,4000", help="grain numbers for the in-situ test ('' to skip)")
+    add_out_option(ap)
     a = ap.parse_args()
-    bench_dumps(a.atoms, a.frames, a.repeat)
+    rec = Record("bench_analysis", a.out)
+    bench_dumps(rec, a.atoms, a.frames, a.repeat)
     if a.insitu:
-        bench_insitu([int(x) for x in a.insitu.split(",")])
+        bench_insitu(rec, [int(x) for x in a.insitu.split(",")])
+    rec.save()
 
 
 if __name__ == "__main__":

@@ -21,6 +21,9 @@ atom-steps per CPU second of the engine child (its Python coupling included), wh
 inflates much less than wall time (--clock wall for wall time); compare the ratios printed in one run.
 
     nice -n 5 .venv/bin/python benchmarks/bench_dem.py [--grains 1000,4000] [--time 4] [--warmup 10] [--repeat 2]
+        [--out benchmarks/results]
+
+Writes OUT/bench_dem.json (benchmarks/record.py).
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from aeolian import decks
 from aeolian.dem.runner import run
 from aeolian.engines import run_in_process
 from aeolian.scene import Scene, resolve
+from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 GRAINS_PER_LENGTH = 10.4  # smoke scene: 1040 grains for Lx = 100
 OLD_SKIN = 0.1  # the neighbour skin (units of d_max) before decks.NEIGHBOR_SKIN = 0.5
@@ -173,42 +177,53 @@ def main() -> None:
                     "scene's value; e.g. 10,50)")
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
                     help="cpu: atom-steps per CPU second of the engine process (load-robust, default); wall: per second")
+    add_out_option(ap)
     a = ap.parse_args()
+    rec = Record("bench_dem", a.out)
     global RATE
     RATE = "cpu_rate" if a.clock == "cpu" else "rate"
     rows = []
     everies = [int(v) for v in a.every.split(",")]
     for n in (int(v) for v in a.grains.split(",")):
-        rows += measure(n, a.time, a.warmup, a.repeat, Path(a.work), everies)
-    print(f"\nsmoke scene scaled, from a restart at t = {a.warmup:g}, {a.time:g} time units per measurement, best of "
-          f"{a.repeat}; atom-steps per {a.clock} second")
-    print("same dynamics = 1 - Python share")
-    print(f"{'grains':>7} {'engine':9} {'contact style':27} {'every':>5} {'bare':>10} {'coupled':>10} "
-          f"{'coupled/bare':>13} {'Coupler share':>14} {'Python share':>13} {'same dynamics':>14}")
+        # "n": the grain count asked for; the engines settle slightly different numbers of grains for it
+        rows += [{**r, "n": n} for r in measure(n, a.time, a.warmup, a.repeat, Path(a.work), everies)]
+    table = rec.table("throughput", f"Smoke scene scaled, from a restart at t = {a.warmup:g}, {a.time:g} time units "
+                      f"per measurement, best of {a.repeat}; atom-steps per {a.clock} second; same dynamics = 1 - "
+                      "Python share", [("grains", "d"), ("engine", ""), ("contact style", ""), ("every", "d"),
+                                       ("bare", ".3g"), ("coupled", ".3g"), ("coupled/bare", ".3f"),
+                                       ("Coupler share", ".3f"), ("Python share", ".3f"), ("same dynamics", ".3f")])
     for r in rows:
-        ratio = r["coupled"] / r["bare"] if r["coupled"] == r["coupled"] else float("nan")
-        cpl = f"{r['coupled']:10.3g}" if r["coupled"] == r["coupled"] else f"{'-':>10}"
-        every = str(r["every"]) if r["every"] else "-"
         py = r.get("python", float("nan"))
-        print(f"{r['grains']:7d} {r['engine']:9} {r['style']:27} {every:>5} {r['bare']:10.3g} {cpl} {ratio:13.3f} "
-              f"{r['share']:14.3f} {py:13.3f} {1 - py:14.3f}")
-    print(f"\nin-situ profiles (one frame every {cont_every():g} time units = 100 steps, binned inside the callback): "
-          "CPU share of the coupled run")
+        table.add(r["grains"], r["engine"], r["style"], r["every"] or None, r["bare"], r["coupled"],
+                  r["coupled"] / r["bare"], r["share"], py, 1 - py)
+    coupled = [r for r in rows if r["every"] == everies[0]]
+    rec.values(python_share={f"{r['engine']} {r['grains']}": r["python"] for r in coupled},
+               profiles_share=[min(r["profiles"] for r in coupled), max(r["profiles"] for r in coupled)])
+    table = rec.table("profiles", f"In-situ profiles (one frame every {cont_every():g} time units = 100 steps, binned "
+                      "inside the callback): CPU share of the coupled run",
+                      [("grains", "d"), ("engine", ""), ("every", "d"), ("frames", "d"),
+                       ("share of the run's CPU", ".2%")])
     for r in rows:
         if r.get("profile_frames"):
-            print(f"{r['grains']:7d} {r['engine']:9} every {r['every']:3d}: {r['profile_frames']} frames, "
-                  f"{100 * r['profiles']:.2f} % of the run's CPU time")
-    print("\nratios side by side (same grains, same run):")
-    for n in sorted({r["grains"] for r in rows}):
-        by = {(r["engine"], r["style"]): r for r in rows if r["grains"] == n and r["every"] in (0, everies[0])}
+            table.add(r["grains"], r["engine"], r["every"], r["profile_frames"], r["profiles"])
+    table = rec.table("ratios", "Ratios side by side (same grains, same run)",
+                      [("grains asked", "d"), ("LIGGGHTS/LAMMPS bare", ".3f"), ("LIGGGHTS/LAMMPS coupled", ".3f"),
+                       ("pair granular/legacy (LAMMPS bare)", ".3f"),
+                       (f"skin {decks.NEIGHBOR_SKIN:g}/{OLD_SKIN:g} LAMMPS (bare)", ".3f"),
+                       (f"skin {decks.NEIGHBOR_SKIN:g}/{OLD_SKIN:g} LIGGGHTS (bare)", ".3f")])
+    ratios = {}
+    for n in sorted({r["n"] for r in rows}):
+        by = {(r["engine"], r["style"]): r for r in rows if r["n"] == n and r["every"] in (0, everies[0])}
         gra, leg = (by[("lammps", LAMMPS_STYLES[p])] for p in ("granular", "legacy"))
         lmp, lig = by[("lammps", LAMMPS_STYLES[decks.TRANSPORT_PAIR])], by[("liggghts", "gran model hooke/stiffness")]
         lmp_skin = by[("lammps", f"{lmp['style'].split()[-1]}, skin {OLD_SKIN:g}")]
-        print(f"{n:7d} grains: LIGGGHTS/LAMMPS ({lmp['style']}) bare {lig['bare'] / lmp['bare']:.3f}, coupled "
-              f"{lig['coupled'] / lmp['coupled']:.3f}; pair granular/legacy (LAMMPS bare) "
-              f"{gra['bare'] / leg['bare']:.3f}; skin {decks.NEIGHBOR_SKIN:g}/{OLD_SKIN:g} (bare) LAMMPS "
-              f"{lmp['bare'] / lmp_skin['bare']:.3f}, LIGGGHTS "
-              f"{lig['bare'] / by[('liggghts', f'hooke/stiffness, skin {OLD_SKIN:g}')]['bare']:.3f}")
+        lig_skin = by[("liggghts", f"hooke/stiffness, skin {OLD_SKIN:g}")]
+        table.add(n, lig["bare"] / lmp["bare"], lig["coupled"] / lmp["coupled"], gra["bare"] / leg["bare"],
+                  lmp["bare"] / lmp_skin["bare"], lig["bare"] / lig_skin["bare"])
+        ratios[n] = {"liggghts_over_lammps_bare": lig["bare"] / lmp["bare"],
+                     "granular_over_legacy": gra["bare"] / leg["bare"]}
+    rec.values(ratios=ratios)
+    rec.save()
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ Prints, for ~1000 grains settling on a floor (Hooke contacts, gravity, natural u
     (N, 3) array, i.e. what a per-call proxy would pay.
 The machine is shared: compare the ratios printed in one run, not absolute numbers across runs.
 
-    .venv/bin/python benchmarks/bench_engines.py [--grains 1000] [--steps 2000]
+    .venv/bin/python benchmarks/bench_engines.py [--grains 1000] [--steps 2000] [--out benchmarks/results]
+
+Writes OUT/bench_engines.json (benchmarks/record.py).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import time
 import numpy as np
 
 from aeolian.engines import run_in_process
+from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 
 def scene(name: str, n: int, dt: float) -> list[str]:
@@ -149,35 +152,40 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grains", type=int, default=1000)
     ap.add_argument("--steps", type=int, default=2000)
+    add_out_option(ap)
     args = ap.parse_args()
+    rec = Record("bench_engines", args.out)
     dt = 2e-4
     engines = ("lammps", "liggghts")
 
-    print("== isolation costs ==")
+    startup = {}
     for name in engines:
         ts = []
         for _ in range(3):
             t0 = time.perf_counter()
             run_in_process(name, noop, timeout=120)
             ts.append(time.perf_counter() - t0)
-        print(f"{name:9s} child start-up + open + close (spawn): {min(ts) * 1e3:7.1f} ms (best of 3)")
+        startup[name] = min(ts) * 1e3
     rt = pipe_roundtrip(args.grains)
-    print(f"pipe round trip of a ({args.grains}, 3) array parent<->child: {rt * 1e6:7.1f} us")
     costs = {name: run_in_process(name, call_costs, args.grains, timeout=600) for name in engines}
-    print(f"{'per call inside the child':28s}" + "".join(f"{n:>12s}" for n in engines) + "   (us)")
+    table = rec.table("calls", f"Isolation costs (start-up: best of 3); a pipe round trip of a ({args.grains}, 3) "
+                      f"array parent<->child takes {rt * 1e6:.1f} us",
+                      [("", "")] + [(n, ".1f") for n in engines])
+    table.add("child start-up + open + close (spawn), ms", *(startup[n] for n in engines))
     for key in costs["lammps"]:
-        print(f"  {key:26s}" + "".join(f"{costs[n][key] * 1e6:12.1f}" for n in engines))
+        table.add(f"per call inside the child, us: {key}", *(costs[n][key] * 1e6 for n in engines))
+    rec.values(grains=args.grains, steps=args.steps, startup_ms=startup, pipe_roundtrip_us=rt * 1e6)
 
-    print(f"\n== throughput, {args.grains} grains, {args.steps} steps, dt = {dt} ==")
     res = {name: run_in_process(name, throughput, args.grains, args.steps, dt, timeout=1200) for name in engines}
-    print(f"{'atom-steps/s':28s}" + "".join(f"{n:>12s}" for n in engines) + f"{'lammps/liggghts':>18s}")
+    table = rec.table("throughput", f"Throughput, {args.grains} grains, {args.steps} steps, dt = {dt} (overlapping "
+                      "pairs after 100 steps: " + ", ".join(f"{n} {res[n]['contacts']}" for n in engines) + ")",
+                      [("", "")] + [(f"{n} atom-steps/s", ".3g") for n in engines] + [("lammps/liggghts", ".2f")]
+                      + [(f"{n} slowdown against bare", ".2f") for n in engines])
     for key, label in (("bare", "bare"), (100, "force every 100"), (10, "force every 10"), (1, "force every 1")):
         a, b = res["lammps"][key], res["liggghts"][key]
-        print(f"  {label:26s}{a:12.3g}{b:12.3g}{a / b:18.2f}")
-    print("  (overlapping pairs after 100 steps: " + ", ".join(f"{n} {res[n]['contacts']}" for n in engines) + ")")
-    print(f"{'slowdown vs bare':28s}" + "".join(f"{n:>12s}" for n in engines))
-    for key in (100, 10, 1):
-        print(f"  {'force every ' + str(key):26s}" + "".join(f"{res[n]['bare'] / res[n][key]:12.2f}" for n in engines))
+        table.add(label, a, b, a / b, *(res[n]["bare"] / res[n][key] for n in engines))
+    rec.values(slowdown={n: {str(k): res[n]["bare"] / res[n][k] for k in (100, 10, 1)} for n in engines})
+    rec.save()
 
 
 if __name__ == "__main__":

@@ -21,6 +21,10 @@ cores' caches: about +-30% between runs), bed preparation excluded (a bed is reu
 Finished runs are reused (the runner returns a DONE run's summary), so re-running only adds new cases.
 
     nice -n 10 .venv/bin/python benchmarks/bench_error_cost.py [--out DIR] [--quick] [--no-new] [--costs T]
+        [--results benchmarks/results]
+
+Writes RESULTS/bench_error_cost.json (--costs: bench_error_cost_costs.json) through benchmarks/record.py; --out
+keeps the run directories.
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 ROOT = Path(__file__).resolve().parent
 DURATION, STEADY_FROM = 70.0, 20.0
@@ -223,7 +229,7 @@ def figure(df: pd.DataFrame, path: Path) -> None:
     tmp.replace(path)
 
 
-def costs_side_by_side(out: Path, duration: float) -> None:
+def costs_side_by_side(rec: Record, out: Path, duration: float) -> None:
     """Cost of the reference, the shipped smoke numerics and the presets, run one after the other with the same
     code (the error study's runs span several code versions, e.g. a neighbour-list change that cut the cost)."""
     from aeolian.presets import PRESETS
@@ -232,10 +238,10 @@ def costs_side_by_side(out: Path, duration: float) -> None:
     todo += [(f"preset {name}", COMMON + [f"preset={name}"]) for name in PRESETS]
     rows = [run_case(name, ov + ["outputs.profiles.start=0"], out, duration, observe=False) for name, ov in todo]
     ref = rows[0]["cost"]
-    print(f"\ncost side by side ({duration:g} time units each, one run of this script, same code):")
+    table = rec.table("costs", f"Cost side by side ({duration:g} time units each, one run of this script, same code)",
+                      [("case", ""), ("core-s per time unit", ".3g"), ("x reference", ".3f"), ("steps", "d")])
     for r in rows:
-        print(f"  {r['case']:<18} {r['cost']:.3g} core-s per time unit  = {r['cost'] / ref:.3f} x reference  "
-              f"({r['steps']} steps)")
+        table.add(r["case"], r["cost"], r["cost"] / ref, r["steps"])
 
 
 def main() -> int:
@@ -246,10 +252,14 @@ def main() -> int:
     ap.add_argument("--no-new", action="store_true", help="tabulate the finished runs only, start none")
     ap.add_argument("--costs", type=float, metavar="T", help="only the cost of reference, shipped and presets, "
                     "side by side over T time units (new run directories under <out>/costs-<T>)")
+    add_out_option(ap, "--results")  # --out is the run directories'
     args = ap.parse_args()
     if args.costs:
-        costs_side_by_side(Path(args.out) / f"costs-{args.costs:g}", args.costs)
+        rec = Record("bench_error_cost_costs", args.results)
+        costs_side_by_side(rec, Path(args.out) / f"costs-{args.costs:g}", args.costs)
+        rec.save()
         return 0
+    rec = Record("bench_error_cost", args.results)
     out = Path(args.out) / ("quick" if args.quick else "full")
     duration = 30.0 if args.quick else DURATION
     rows = []
@@ -268,25 +278,27 @@ def main() -> int:
     df.to_csv(out / "error_cost.csv", index=False)
     ref_cost = float(df[df.knob == "reference"].cost.mean())  # CPU cost scatters by ~25% between replicas
     df["cost_ratio"] = df.cost / ref_cost
-    print(f"\nDEM error against cost (smoke scene, {duration:g} time units, steady from t = {STEADY_FROM:g}; "
-          f"errors vs the mean of the reference replicas, +- statistical error)")
     cols = ["case", "cost", "cost_ratio", "dQ_rel", "dQ_rel_err", "dphi0_rel", "dphi0_rel_err", "dz_bed", "dz_bed_err",
             "dh_hop_rel", "dh_hop_rel_err"]
-    with pd.option_context("display.width", 200, "display.max_columns", 20, "display.float_format", "{:.4g}".format):
-        print(df[cols].to_string(index=False))
-        print("\nabsolute values:")
-        print(df[["case", "n_grains", "dt", "Q", "Q_err", "phi0", "z_bed", "h_hop", "wall_s"]].to_string(index=False))
+    rec.frame("errors", f"DEM error against cost (smoke scene, {duration:g} time units, steady from t = "
+              f"{STEADY_FROM:g}; errors against the mean of the reference replicas, +- statistical error)", df[cols])
+    rec.frame("absolute", "Absolute values",
+              df[["case", "n_grains", "dt", "Q", "Q_err", "phi0", "z_bed", "h_hop", "wall_s"]])
     means = replica_means(df)
     if len(means):
-        print("\ncases with seed replicas: mean over the replicas (errors relative, z_bed in d):")
-        with pd.option_context("display.width", 200, "display.max_columns", 20, "display.float_format", "{:.4g}".format):
-            print(means.to_string(index=False))
+        rec.frame("replicas", "Cases with seed replicas: mean over the replicas (errors relative, z_bed in d)", means)
+        rec.values(replica_means=means.set_index("case").to_dict("index"))
     others = df[df.knob != "reference"]
-    print("\nPareto front of |Q error| against cost (references left out):", ", ".join(pareto(others, "dQ_rel")))
+    front = pareto(others, "dQ_rel")
+    print("\nPareto front of |Q error| against cost (references left out):", ", ".join(front))
+    ref = df[df.knob == "reference"]
+    rec.values(duration=duration, steady_from=STEADY_FROM, pareto_Q=front, reference_Q=list(ref.Q),
+               reference_Q_scatter=float(ref.Q_scatter.iloc[0]), reference_cost=ref_cost)
     if not args.quick:
         figure(df, Path(args.figure))
         print(f"figure: {args.figure}")
     print(f"bench_error_cost wall time {time.perf_counter() - t0:.0f} s")
+    rec.save()
     return 0
 
 

@@ -9,7 +9,9 @@ each size and thread count measured in one run of this script.
 Then the coupled smoke run (aeolian.dem.runner, wind drag every 10 steps) against the same bed run bare, over the
 same number of steps. MPI ranks are not measured: the engines run in one process each (aeolian.engines).
 
-    nice -n 10 .venv/bin/python benchmarks/bench_scaling.py [--quick]
+    nice -n 10 .venv/bin/python benchmarks/bench_scaling.py [--quick] [--out benchmarks/results]
+
+Writes OUT/bench_scaling.json (benchmarks/record.py).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from pathlib import Path
 from aeolian import decks
 from aeolian.engines import run_in_process
 from aeolian.scene import resolve
+from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 ATOM_STEPS = 2e7  # work per measurement (atom-steps), so that every size takes a few seconds
 
@@ -31,7 +34,9 @@ ATOM_STEPS = 2e7  # work per measurement (atom-steps), so that every size takes 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="1e3 and 1e4 grains, fewer steps")
+    add_out_option(ap)
     args = ap.parse_args()
+    rec = Record("bench_scaling", args.out)
     from aeolian.dem.bed import prepare_bed
 
     # idle OpenMP threads sleep instead of spinning: on a shared machine a spinning thread steals the other's core
@@ -43,10 +48,10 @@ def main() -> None:
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="aeolian-scaling-") as tmp:
         bed = prepare_bed(scene, "lammps", Path(tmp) / "beds") / "bed.data"
-        print("Bare engine (LAMMPS), settled smoke bed replicated K times along x; "
-              "rates in atom-steps per second (wall) and per CPU second of the engine process")
-        print(f"  {'K':>4} {'grains':>7} {'steps':>6} {'omp':>4} {'wall rate':>11} {'CPU rate':>11} {'CPU/wall':>8} "
-              f"{'wall vs omp=0':>13}")
+        table = rec.table("bare", "Bare engine (LAMMPS), settled smoke bed replicated K times along x; rates in "
+                          "atom-steps per second (wall) and per CPU second of the engine process",
+                          [("K", "d"), ("grains", "d"), ("steps", "d"), ("OpenMP threads (0: plain styles)", "d"),
+                           ("wall rate", ".3g"), ("CPU rate", ".3g"), ("CPU/wall", ".2f"), ("wall / plain", ".2f")])
         n_bed = int(decks.read_data_atoms(bed)["id"].size)
         for k in copies:
             full, base = int(max(200, min(5000, work / (k * n_bed)))), None
@@ -57,11 +62,11 @@ def main() -> None:
                 cpu = res["cpu"]
                 rate = res["natoms"] * res["steps"] / res["wall"]
                 base = base or rate
-                print(f"  {k:4d} {res['natoms']:7d} {res['steps']:6d} {omp:4d} {rate:11.4g} "
-                      f"{res['natoms'] * res['steps'] / max(cpu, 1e-9):11.4g} {cpu / res['wall']:8.2f} "
-                      f"{rate / base:13.2f}", flush=True)
-        coupled_vs_bare(scene, Path(tmp), bed, 6.0 if args.quick else 15.0)
+                table.add(k, res["natoms"], res["steps"], omp, rate, res["natoms"] * res["steps"] / max(cpu, 1e-9),
+                          cpu / res["wall"], rate / base)
+        coupled_vs_bare(rec, scene, Path(tmp), bed, 6.0 if args.quick else 15.0)
     print(f"\nbench_scaling total wall time {time.perf_counter() - t_start:.1f} s")
+    rec.save()
 
 
 def _timed(fn):
@@ -93,7 +98,7 @@ def _bare(engine, scene_dict: dict, bed_data: str, tmp: str, copies: int, steps:
     return {"natoms": engine.natoms(), "steps": steps, "wall": time.perf_counter() - t0, "cpu": time.process_time() - c0}
 
 
-def coupled_vs_bare(scene, tmp: Path, bed: Path, duration: float) -> None:
+def coupled_vs_bare(rec: Record, scene, tmp: Path, bed: Path, duration: float) -> None:
     from aeolian.dem.runner import run
 
     sc = scene.with_overrides([f"time.duration={duration}"])
@@ -101,13 +106,15 @@ def coupled_vs_bare(scene, tmp: Path, bed: Path, duration: float) -> None:
                                                     int(round(duration / sc.dt)), timeout=900))
     summary, cpu_coupled = _timed(lambda: run(sc, "lammps", tmp / "coupled", beds=tmp / "beds", progress=False))
     n, steps = summary["n_grains"], summary["steps"]
-    print(f"\nCoupled (wind drag every {sc.coupling.every} steps, wind solve every {sc.coupling.wind_every}) against "
-          f"bare, smoke scene, {n} grains, {steps} steps ({duration:g} time units, same bed and launch):")
-    print(f"  bare    : {n * res['steps'] / res['wall']:.4g} atom-steps/s (wall, engine loop), "
-          f"{cpu_bare / duration:.3g} core-s per time unit (whole process)")
-    print(f"  coupled : {summary['atom_steps_per_second_last_start']:.4g} atom-steps/s (wall, runner loop), "
-          f"{cpu_coupled / duration:.3g} core-s per time unit (whole process)")
+    table = rec.table("coupled", f"Coupled (wind drag every {sc.coupling.every} steps, wind solve every "
+                      f"{sc.coupling.wind_every}) against bare, smoke scene, {n} grains, {steps} steps ({duration:g} "
+                      "time units, same bed and launch)",
+                      [("run", ""), ("atom-steps/s (wall; engine loop, runner loop)", ".4g"),
+                       ("core-s per time unit (whole process)", ".3g")])
+    table.add("bare", n * res["steps"] / res["wall"], cpu_bare / duration)
+    table.add("coupled", summary["atom_steps_per_second_last_start"], cpu_coupled / duration)
     print(f"  coupled / bare cost ratio (CPU): {cpu_coupled / cpu_bare:.2f}")
+    rec.values(coupled_over_bare_cpu=cpu_coupled / cpu_bare)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,9 @@ Prints
 The validator (aeolian.scene) rejects dt > t_c/10 and warns above t_c/20; tests/test_stability_validator.py checks
 that it refuses the unstable region found here (aeolian.presets.MEASURED_UNSTABLE_DT_OVER_TC).
 
-    nice -n 10 .venv/bin/python benchmarks/bench_stability.py [--quick]
+    nice -n 10 .venv/bin/python benchmarks/bench_stability.py [--quick] [--out benchmarks/results]
+
+Writes OUT/bench_stability.json (benchmarks/record.py).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ import numpy as np
 from aeolian import decks
 from aeolian.engines import EngineError, run_in_process
 from aeolian.scene import GRAIN_MASS, resolve
+from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 FRACTIONS = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.8, 1.0)  # dt / t_c, swept upward
 IMPACT = 5.0  # simulated time per bed run: the shot grains hit and rebound
@@ -41,23 +44,26 @@ IMPACT = 5.0  # simulated time per bed run: the shot grains hit and rebound
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="one stiffness, fewer speeds (about a minute less)")
+    add_out_option(ap)
     args = ap.parse_args()
+    rec = Record("bench_stability", args.out)
     t0 = time.perf_counter()
-    binary_collisions()
-    bed_map(args.quick)
-    wind_stress()
+    binary_collisions(rec)
+    bed_map(rec, args.quick)
+    wind_stress(rec)
     print(f"\nbench_stability total wall time {time.perf_counter() - t0:.1f} s")
+    rec.save()
 
 
 # ------------------------------------------------------------------------------------------------ 1. binary collision
-def binary_collisions() -> None:
+def binary_collisions(rec: Record) -> None:
     base = resolve("smoke")
     rows = run_in_process("lammps", _binary_child, base.to_dict(), FRACTIONS, timeout=300)
-    print("1. Binary head-on collision of two mean grains (v_rel = 2), Hooke, t_c = 0.03, target e = "
-          f"{base.contact.restitution}")
-    print(f"   {'dt/t_c':>7} {'steps in contact':>17} {'e measured':>11} {'e error':>9}")
+    table = rec.table("binary", "1. Binary head-on collision of two mean grains (v_rel = 2), Hooke, t_c = "
+                      f"{base.contact.t_c:g}, target e = {base.contact.restitution}",
+                      [("dt/t_c", ".3g"), ("steps in contact", "d"), ("e measured", ".4f"), ("e error", "+.4f")])
     for r in rows:
-        print(f"   {r['frac']:7.3g} {r['contact_steps']:17d} {r['e']:11.4f} {r['e'] - base.contact.restitution:+9.4f}")
+        table.add(r["frac"], r["contact_steps"], r["e"], r["e"] - base.contact.restitution)
 
 
 def _binary_child(engine, scene_dict: dict, fractions) -> list[dict]:
@@ -90,7 +96,7 @@ def _binary_child(engine, scene_dict: dict, fractions) -> list[dict]:
 
 
 # ------------------------------------------------------------------------------------------------ 2. bed map
-def bed_map(quick: bool) -> None:
+def bed_map(rec: Record, quick: bool) -> None:
     from aeolian.dem.bed import prepare_bed
 
     cases = [("hooke", 0.03, v) for v in ((1.0, 10.0) if quick else (1.0, 10.0, 50.0))]
@@ -104,25 +110,26 @@ def bed_map(quick: bool) -> None:
         results = run_in_process("lammps", _map_child, scene.to_dict(), str(bed / "bed.data"), tmp, cases,
                                  FRACTIONS, timeout=1800)
         wall = time.perf_counter() - t0
-    print(f"\n2. Stability map: settled bed of {results[0]['natoms']} grains (quasi-2D, Lx = 30), "
-          f"{int(round(scene.initial.launch_fraction * 100))}% of the mobile grains shot down into it at 45 deg "
-          f"with speed v, {IMPACT} time units per run; dE = max rise of the mechanical energy over the run / "
-          "launched kinetic energy")
-    print(f"   {'law':>5} {'t_c':>5} {'v':>4} {'dt/t_c':>7} {'status':>11} {'dE':>9} {'max speed':>10}")
+    table = rec.table("map", f"2. Stability map: settled bed of {results[0]['natoms']} grains (quasi-2D, Lx = "
+                      f"{scene.domain.Lx:g}), {scene.initial.launch_fraction:.0%} of the mobile grains shot down into "
+                      f"it at 45 deg with speed v, {IMPACT} time units per run; dE = max rise of the mechanical energy "
+                      f"over the run / launched kinetic energy (map wall time {wall:.1f} s, {len(results)} runs in one "
+                      "engine process)",
+                      [("law", ""), ("t_c", ".3g"), ("v", ".0f"), ("dt/t_c", ".3g"), ("status", ""), ("dE", ".3g"),
+                       ("max speed", ".4g"), ("note", "")])
     limits = {}
     for r in results:
-        print(f"   {r['law']:>5} {r['t_c']:5.3g} {r['v']:4.0f} {r['frac']:7.3g} {r['status']:>11} {r['dE']:9.3g} "
-              f"{r['vmax']:10.4g}  {r['note']}")
+        table.add(r["law"], r["t_c"], r["v"], r["frac"], r["status"], r["dE"], r["vmax"], r["note"])
         key = (r["law"], r["t_c"], r["v"])
         limits.setdefault(key, [None, None])
         if r["status"] != "ok" and limits[key][0] is None:
             limits[key][0] = r["frac"]
         if r["status"] == "blow-up" and limits[key][1] is None:
             limits[key][1] = r["frac"]
-    print("   first dt/t_c that is not ok / that blows up, per (law, t_c, v):")
+    table = rec.table("limits", "First dt/t_c that is not ok / that blows up, per (law, t_c, v)",
+                      [("law", ""), ("t_c", "g"), ("v", "g"), ("first dt/t_c not ok", "g"), ("first blow-up", "g")])
     for (law, tc, v), (bad, boom) in limits.items():
-        print(f"     {law:>5} t_c={tc:<5g} v={v:<4g} not ok from {bad}   blow-up from {boom}")
-    print(f"   map wall time {wall:.1f} s ({len(results)} runs in one engine process)")
+        table.add(law, tc, v, bad, boom)
 
 
 def _map_child(engine, scene_dict: dict, bed_data: str, tmp: str, cases, fractions) -> list[dict]:
@@ -190,12 +197,13 @@ def _mech_energy(engine, mobile: np.ndarray) -> float:
 
 
 # ------------------------------------------------------------------------------------------------ 3. wind solver
-def wind_stress() -> None:
+def wind_stress(rec: Record) -> None:
     from aeolian.drag import viscosity_from_settling
     from aeolian.wind import WindSolver
 
-    print("\n3. Wind solver stress cases (mixing_length closure unless said; grid from the bed at z = 0, dz = 0.5)")
-    print(f"   {'case':<48} {'finite':>6} {'u_top':>9} {'ms/call':>8}  status")
+    table = rec.table("wind", "3. Wind solver stress cases (mixing_length closure unless said; grid from the bed at "
+                      "z = 0, dz = 0.5)", [("case", ""), ("finite profile", ""), ("u_top", ".4g"), ("ms/call", ".2f"),
+                                           ("stated status", "")])
     nu2000 = viscosity_from_settling(30.0, 2000.0, "duran")
     cases = []
     z = np.arange(0.0, 150.01, 0.5)
@@ -223,7 +231,7 @@ def wind_stress() -> None:
         prof = solver.profile(taug, z_s=z_s)
         ms = 1e3 * (time.perf_counter() - t0)
         finite = bool(np.all(np.isfinite(prof.u)))
-        print(f"   {name:<48} {str(finite):>6} {prof.u[-1]:9.4g} {ms:8.2f}  {prof.status.message}")
+        table.add(name, "yes" if finite else "no", prof.u[-1], ms, prof.status.message)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,8 @@ seeds per engine take about 10 min on two cores (LAMMPS on pair granular, the tr
 legacy runs its faster form, whose contact lever gives a higher Q: docs/dem.md). `splash`: one bed made by LAMMPS for
 the smoke scene (Lx = 100) given to both engines, --impacts impacts of one grain at 15 sqrt(g d) and 15 degrees
 along it; prints the impactor's mean rebound height and ejecta per engine and the paired differences
-(docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact", has the measured tables).
+(docs/dem.md, "LAMMPS against LIGGGHTS, contact by contact", has the measured tables). Writes
+RESULTS/compare_engines_ensemble.json or compare_engines_splash.json (benchmarks/record.py, --results DIR).
 """
 
 from __future__ import annotations
@@ -32,17 +33,21 @@ from aeolian.dem.bed import bed_dir, prepare_bed
 from aeolian.dem.runner import run
 from aeolian.engines import run_in_process
 from aeolian.scene import resolve
+from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
+
+COMPARISON = [("measure", ""), ("LAMMPS", ".4f"), ("+-", ".4f"), ("LIGGGHTS", ".4f"), ("+-", ".4f"),
+              ("difference", "+.4f"), ("combined errors", "+.2f"), ("Welch p", ".3g"), ("Mann-Whitney p", ".3g")]
 
 
 def _mean_error(x: np.ndarray) -> tuple[float, float]:
     return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else float("nan")
 
 
-def _compare(name: str, a: np.ndarray, b: np.ndarray) -> None:
+def _compare(table, name: str, a: np.ndarray, b: np.ndarray) -> None:
+    """One row of COMPARISON: each engine's mean +- error, the difference, Welch's and the Mann-Whitney test."""
     (ma, ea), (mb, eb) = _mean_error(a), _mean_error(b)
     welch, mw = stats.ttest_ind(a, b, equal_var=False).pvalue, stats.mannwhitneyu(a, b).pvalue
-    print(f"{name}: LAMMPS {ma:.4f} +- {ea:.4f}, LIGGGHTS {mb:.4f} +- {eb:.4f}, difference {ma - mb:+.4f} = "
-          f"{(ma - mb) / np.hypot(ea, eb):+.2f} combined errors; Welch p = {welch:.3g}, Mann-Whitney p = {mw:.3g}")
+    table.add(name, ma, ea, mb, eb, ma - mb, (ma - mb) / np.hypot(ea, eb), welch, mw)
 
 
 def _give_lammps_bed(scene, root: Path) -> None:
@@ -56,7 +61,7 @@ def _give_lammps_bed(scene, root: Path) -> None:
     shutil.copy(src / "bed.json", dst / "bed.json")
 
 
-def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: float, root: Path,
+def ensemble(rec: Record, seeds: list[int], overrides: list[str], duration: float, steady: float, root: Path,
              shared_bed: bool, pair: str = decks.TRANSPORT_PAIR) -> None:
     def scene_of(seed):
         return resolve("smoke").with_overrides([f"time.duration={duration}", f"outputs.profiles.start={steady}",
@@ -72,12 +77,15 @@ def ensemble(seeds: list[int], overrides: list[str], duration: float, steady: fl
     jobs = [(e, s) for s in seeds for e in decks.ENGINES]
     with ThreadPoolExecutor(max_workers=2) as pool:
         q = dict(zip(jobs, pool.map(lambda job: one(*job), jobs)))
-    for e in decks.ENGINES:
-        print(f"{e:9s} Q per seed: " + ", ".join(f"{s} {q[e, s]:.4f}" for s in seeds))
-    _compare("Q", *(np.array([q[e, s] for s in seeds]) for e in decks.ENGINES))
+    table = rec.table("runs", f"Q per seed (smoke scene, {duration:g} time units, Q over t >= {steady:g})",
+                      [("seed", "d")] + [(e, ".4f") for e in decks.ENGINES])
+    for s in seeds:
+        table.add(s, *(q[e, s] for e in decks.ENGINES))
+    _compare(rec.table("comparison", "Mean +- scatter / sqrt(n)", COMPARISON), "Q",
+             *(np.array([q[e, s] for s in seeds]) for e in decks.ENGINES))
 
 
-def splash(impacts: int, overrides: list[str], pair: str, root: Path) -> None:
+def splash(rec: Record, impacts: int, overrides: list[str], pair: str, root: Path) -> None:
     scene = resolve("smoke").with_overrides(["initial.condition=rest", *overrides])
     bed = probes.read_bed(prepare_bed(resolve("smoke"), "lammps", root / "beds") / "bed.data")
     xs = np.linspace(3.0, scene.domain.Lx - 3.0, impacts)
@@ -85,11 +93,13 @@ def splash(impacts: int, overrides: list[str], pair: str, root: Path) -> None:
     out = {e: [run_in_process(e, probes.splash, scene, bed, float(x), lammps_pair=pair, timeout=600) for x in xs]
            for e in decks.ENGINES}
     (ha, ea), (hb, eb) = (np.array(out[e], dtype=float).T for e in decks.ENGINES)
-    _compare("rebound height", ha, hb)
-    _compare("ejecta", ea, eb)
+    table = rec.table("comparison", f"{impacts} impacts on one shared bed, mean +- scatter / sqrt(n)", COMPARISON)
+    _compare(table, "rebound height", ha, hb)
+    _compare(table, "ejecta", ea, eb)
     d = ha - hb
     err = d.std(ddof=1) / np.sqrt(d.size)
     print(f"paired rebound-height difference LAMMPS - LIGGGHTS: {d.mean():+.4g} +- {err:.2g}")
+    rec.values(paired_rebound_height=[d.mean(), err])
 
 
 def main() -> None:
@@ -107,14 +117,18 @@ def main() -> None:
                        help=f"LAMMPS pair style (default {decks.TRANSPORT_PAIR}, the transport decks')")
         p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene override (repeatable)")
         p.add_argument("--out", default=None, help="keep the runs here (default: a temporary directory)")
+        add_out_option(p, "--results")
     args = ap.parse_args()
+    rec = Record(f"compare_engines_{args.what}", args.results)
+    rec.values(pair=args.pair, overrides=args.set)
     with tempfile.TemporaryDirectory(prefix="aeolian-compare-") as tmp:
         root = Path(args.out or tmp)
         if args.what == "ensemble":
-            ensemble([int(s) for s in args.seeds.split(",")], args.set, args.duration, args.steady, root,
+            ensemble(rec, [int(s) for s in args.seeds.split(",")], args.set, args.duration, args.steady, root,
                      args.shared_bed, args.pair)
         else:
-            splash(args.impacts, args.set, args.pair, root)
+            splash(rec, args.impacts, args.set, args.pair, root)
+    rec.save()
 
 
 if __name__ == "__main__":
