@@ -25,6 +25,7 @@ test-fast: bootstrap
 test-slow: bootstrap
 	$(PY) -m pytest -m slow -q
 
+# Every benchmark, then BENCHMARKS.md rendered from their result files (`run_all.py --render` renders only).
 benchmarks: bootstrap
 	$(PY) benchmarks/run_all.py
 

@@ -1,4 +1,5 @@
-"""Run every benchmark (benchmarks/bench_*.py) one after the other: ``make benchmarks``.
+"""Run every benchmark (benchmarks/bench_*.py) one after the other, then render BENCHMARKS.md from the result files
+(benchmarks/render.py): ``make benchmarks``. ``--render``: render only.
 
 Each script runs in its own process under ``nice -n 10`` (the machine is shared), its output goes to the console
 and to ``benchmarks/results/logs/<name>.log``; a header names the machine (CPU model, cores), the commit and the
@@ -7,19 +8,21 @@ date, and a closing table gives each script's status and wall time.
 ``--quick``: a subset for a smoke check of the suite: the scripts in SLOW are skipped, scripts that take
 ``--quick`` get it, and those in QUICK_ARGS get smaller sizes.
 
-    .venv/bin/python benchmarks/run_all.py [--quick] [--only NAME ...] [--skip NAME ...] [--list]
+    .venv/bin/python benchmarks/run_all.py [--quick] [--only NAME ...] [--skip NAME ...] [--list] [--render]
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import platform
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+import record
+import render
 
 HERE = Path(__file__).resolve().parent
 SLOW = {"bench_error_cost", "bench_accuracy"}  # tens of DEM runs: skipped by --quick
@@ -30,25 +33,6 @@ QUICK_ARGS = {"bench_engines": ["--grains", "500", "--steps", "500"],
 
 def scripts() -> list[Path]:
     return sorted(p for p in HERE.glob("bench_*.py") if p.is_file())
-
-
-def machine() -> str:
-    model = platform.processor() or "?"
-    try:
-        for line in subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout.splitlines():
-            if line.startswith("Model name:"):
-                model = line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return f"{model}, {os.cpu_count()} logical cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
-
-
-def commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "?"
 
 
 def arguments(path: Path, quick: bool) -> list[str] | None:
@@ -86,7 +70,10 @@ def main() -> int:
     ap.add_argument("--skip", nargs="+", metavar="NAME", default=[], help="leave these out")
     ap.add_argument("--list", action="store_true", help="list the scripts and exit")
     ap.add_argument("--logs", default=str(HERE / "results" / "logs"))
+    ap.add_argument("--render", action="store_true", help="only render BENCHMARKS.md from the result files")
     a = ap.parse_args()
+    if a.render:
+        return render.main([])
     found = scripts()
     names = {p.stem for p in found}
     for n in (a.only or []) + a.skip:
@@ -97,7 +84,8 @@ def main() -> int:
         return 0
     only = {n.removesuffix(".py") for n in a.only} if a.only else names
     skip = {n.removesuffix(".py") for n in a.skip}
-    print(f"benchmarks on {machine()}\ncommit {commit()}, {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC"
+    print(f"benchmarks on {record.machine()}, {platform.system()} {platform.release()}, Python "
+          f"{platform.python_version()}\ncommit {record.commit()}, {record.utc_now()}"
           f"{', quick subset' if a.quick else ''}")
     results = []
     for path in found:
@@ -110,6 +98,7 @@ def main() -> int:
     print("\n===== summary")
     for name, status, wall in results:
         print(f"  {name:<20} {status:<18} {wall:8.1f} s")
+    render.main([])  # a failed script leaves its section's previous result (or its "not measured yet" line)
     return 0 if all(s in ("ok", "skipped") for _, s, _ in results) else 1
 
 
