@@ -150,12 +150,13 @@ def main(argv=None) -> int:
     """Time a command that is not a benchmark script (CI, make run) and save its wall time as result NAME."""
     import argparse
 
-    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap = argparse.ArgumentParser(description=main.__doc__, usage="record.py NAME [--out DIR] -- CMD ...")
     ap.add_argument("name", help="result name, e.g. ci or make_run")
     add_out_option(ap)
-    ap.add_argument("cmd", nargs=argparse.REMAINDER, help="-- the command")
-    a = ap.parse_args(argv)
-    cmd = a.cmd[1:] if a.cmd[:1] == ["--"] else a.cmd
+    argv = sys.argv[1:] if argv is None else argv
+    if "--" not in argv:
+        ap.error("give the command after --")
+    a, cmd = ap.parse_args(argv[:argv.index("--")]), argv[argv.index("--") + 1:]
     rec = Record(a.name, a.out)
     rec.provenance["command"] = shlex.join(cmd)
     rc = subprocess.run(cmd).returncode
