@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from record import results_dir  # benchmarks/record.py: this script's folder is on sys.path
+
 from aeolian.dem.runner import run
 from aeolian.scene import resolve
 
@@ -50,7 +52,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000", help="Delta_x of the smoke scene (10.4 grains per unit)")
     ap.add_argument("--duration", type=float, default=10.0, help="time units per measured run")
-    ap.add_argument("--out", default="benchmarks/results/omp.json")
+    ap.add_argument("--out", default=str(results_dir() / "omp.json"))
     args = ap.parse_args(argv)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     rows = []

@@ -30,6 +30,8 @@ import time
 import warnings
 from pathlib import Path
 
+from record import results_dir  # benchmarks/record.py: this script's folder is on sys.path
+
 EXAMPLE = Path("/usr/share/doc/yade/examples/FluidCouplingVANS1D/twoWayCoupling/"
                "sedimentTransportExample_1DRANSCoupling.py")
 SCENE = {"domain.kind": "3d", "domain.Lx": 10.0, "domain.Ly": 10.0, "domain.bed_depth": 10.0}
@@ -110,7 +112,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=5000, help="Yade steps timed after its deposition")
     ap.add_argument("--time", type=float, default=10.0, help="aeolian time units per run")
     ap.add_argument("--engines", default="lammps,liggghts")
-    ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    ap.add_argument("--out", type=Path, default=results_dir())
     args = ap.parse_args()
     if shutil.which("yade") is None or not EXAMPLE.exists():
         print("bench_peer: skipped, yade is not installed (Debian package `yade`)")

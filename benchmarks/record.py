@@ -27,7 +27,13 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-RESULTS = HERE / "results"
+RESULTS = HERE / "results"  # the committed results, which render.py makes BENCHMARKS.md from
+QUICK_ENV = "AEOLIAN_BENCH_RESULTS"  # run_all.py --quick points the scripts' default output here, away from RESULTS
+
+
+def results_dir() -> Path:
+    """Where a script writes its result by default: RESULTS, or the folder named by $AEOLIAN_BENCH_RESULTS."""
+    return Path(os.environ.get(QUICK_ENV) or RESULTS)
 
 
 def cpu_model() -> str:
@@ -107,7 +113,7 @@ class Table:
 
 class Record:
     def __init__(self, name: str, out: str | Path | None = None, echo: bool = True):
-        self.name, self.out, self.echo = name, Path(out) if out else RESULTS, echo
+        self.name, self.out, self.echo = name, Path(out) if out else results_dir(), echo
         self._t0 = time.monotonic()
         self.provenance = {"commit": commit(), "date": utc_now(), "machine": machine(),
                            "load_start": os.getloadavg()[0], "command": command_line()}
@@ -143,7 +149,7 @@ class Record:
 
 def add_out_option(parser, flag: str = "--out") -> None:
     """The results directory option of every script (tests write elsewhere)."""
-    parser.add_argument(flag, default=str(RESULTS), help=f"directory of the result JSON (default {RESULTS})")
+    parser.add_argument(flag, default=str(results_dir()), help=f"directory of the result JSON (default {results_dir()})")
 
 
 def main(argv=None) -> int:

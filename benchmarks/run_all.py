@@ -18,6 +18,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -87,6 +88,9 @@ def main() -> int:
     print(f"benchmarks on {record.machine()}, {platform.system()} {platform.release()}, Python "
           f"{platform.python_version()}\ncommit {record.commit()}, {record.utc_now()}"
           f"{', quick subset' if a.quick else ''}")
+    if a.quick:  # quick-size results are a smoke check, not measurements: they stay out of benchmarks/results
+        os.environ[record.QUICK_ENV] = tempfile.mkdtemp(prefix="aeolian-bench-quick-")
+        print(f"quick subset: results go to {os.environ[record.QUICK_ENV]}; BENCHMARKS.md is not rendered")
     results = []
     for path in found:
         args = arguments(path, a.quick)
@@ -98,7 +102,8 @@ def main() -> int:
     print("\n===== summary")
     for name, status, wall in results:
         print(f"  {name:<20} {status:<18} {wall:8.1f} s")
-    render.main([])  # a failed script leaves its section's previous result (or its "not measured yet" line)
+    if not a.quick:
+        render.main([])  # a failed script leaves its section's previous result (or its "not measured yet" line)
     return 0 if all(s in ("ok", "skipped") for _, s, _ in results) else 1
 
 
