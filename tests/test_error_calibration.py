@@ -1,5 +1,5 @@
 """The errors the runs quote agree with the scatter of independent seeds (docs/validation.md, "Error bars against seed
-scatter"). The runs are too long for a test (eight seeds of 600 time units: their cost is on that page); the test reads
+scatter"). The runs are too long for a test (sixteen seeds of 600 time units: their cost is on that page); the test reads
 their committed record, `docs/validation/calibrate_errors.json`, and recomputes the check from the per-run values
 with the benchmark's own table (`benchmarks/calibrate_errors.py`), so a re-analysis that makes any error untrue fails
 here."""
@@ -13,7 +13,7 @@ import pytest
 from benchmarks.calibrate_errors import OBSERVABLES, table
 
 RECORD = Path(__file__).resolve().parents[1] / "docs" / "validation" / "calibrate_errors.json"
-BAND = (1 / 1.5, 1.5)  # the factor by which a quoted error may differ from the scatter of eight seeds
+BAND = (1 / 1.5, 1.5)  # how far a quoted error may be off the seed scatter (each factor is uncertain by ~18% at 16 seeds)
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,7 @@ def runs():
 def test_quoted_errors_explain_the_seed_scatter(runs, key):
     v = np.array([r[key] for r in runs], float)
     e = np.array([r[f"{key}_err"] for r in runs], float)
-    assert v.size >= 8 and np.all(np.isfinite(v)) and np.all(e > 0), "eight seeds, each with a value and an error"
+    assert v.size >= 8 and np.all(np.isfinite(v)) and np.all(e > 0), "at least eight seeds, each with a value and an error"
     row = next(r for r in table(runs) if r["observable"] == key)
     factor = row["error_factor"]  # 1 / sqrt(chi2/dof); > 1: the quoted errors are too large by this factor
     assert BAND[0] <= factor <= BAND[1], f"{key}: quoted errors off by a factor {factor:.2f}"
