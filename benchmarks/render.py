@@ -37,7 +37,8 @@ def _loads(rows: list[dict], key: str) -> float | None:
 
 def accuracy(d: dict) -> dict:
     """bench_accuracy.py's summary: the largest restitution error a run averages over (phase mean, normal or
-    tangential) at a step, and the smallest change of the splash's ejecta count at a softer contact."""
+    tangential) at a step, and per softer contact the largest resolved change of a splash measure."""
+    from aeolian.dem.accuracy import SPLASH_MEASURES
     from aeolian.presets import DEFAULT_STEPS_PER_CONTACT
 
     def step_error(frac: str, law: str | None = None) -> float:
@@ -46,12 +47,16 @@ def accuracy(d: dict) -> dict:
 
     stiff = min(r["t_c"] for r in d["splash"])
     fine = max((r["frac"] for r in d["splash"]), key=lambda f: int(f.split("/")[1]))  # the fine reference step
-    soft = [abs(r["stiff_ejecta_rel"]) for r in d["splash"] if r["t_c"] > stiff and r["frac"] == fine]
+    softness = []  # per softer t_c: the largest resolved change of any splash measure (engines, laws), or None
+    for t_c in sorted({r["t_c"] for r in d["splash"]} - {stiff}):
+        found = [(abs(r[f"stiff_{m}_rel"]), m.replace("_", " ")) for r in d["splash"]
+                 if r["t_c"] == t_c and r["frac"] == fine for m in SPLASH_MEASURES if r.get(f"stiff_{m}_resolved")]
+        softness.append({"t_c": t_c, "largest": max(found) if found else None})
     m = d["meta"]
     return {"provenance": {"commit": m["commit"], "date": m["date"], "machine": m["machine"]},
             "tables": {}, "values": {"step_error_default": step_error(f"1/{DEFAULT_STEPS_PER_CONTACT}"),
                                      "step_error_t_c_over_10": step_error("1/10", "hooke"),
-                                     "stiff_t_c": stiff, "softness_ejecta_min": min(soft)}}
+                                     "stiff_t_c": stiff, "softness": softness}}
 
 
 def peer(d: dict) -> dict:
