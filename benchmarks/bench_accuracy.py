@@ -39,7 +39,6 @@ import itertools
 import json
 import math
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -51,6 +50,7 @@ from aeolian.dem import accuracy as A
 from aeolian.dem import probes
 from aeolian.engines import EngineError, run_in_process
 from aeolian.presets import DEFAULT_STEPS_PER_CONTACT, PRESETS
+from record import commit  # benchmarks/record.py: this script's folder is on sys.path
 from aeolian.scene import resolve
 
 ROOT = Path(__file__).resolve().parent
@@ -377,11 +377,10 @@ def preset_rows(raw: Path, sp: pd.DataFrame, impacts: int) -> list[str]:
          "| numerics | t_c | dt/t_c | against | " + " | ".join(m.replace("_", " ") for m in A.SPLASH_MEASURES)
          + f" | within {100 * TOL_SPLASH:g}% | rel. cost |", "|---|---|---|---|" + "---|" * len(A.SPLASH_MEASURES)
          + "---|---|"]
-    default_dt = None
-    for name, (t_c, frac) in preset_numerics().items():
+    numerics = preset_numerics()
+    step = {name: eval(frac.replace("1/", "1.0/")) * t_c for name, (t_c, frac) in numerics.items()}
+    for name, (t_c, frac) in numerics.items():
         r = tab[(tab.t_c == t_c) & (tab.frac == frac)]
-        dt = eval(frac.replace("1/", "1.0/")) * t_c
-        default_dt = dt if default_dt is None else default_dt
         if r.empty:
             L.append(f"| {name} | {t_c:g} | {frac} | not measured | " + " | " * (len(A.SPLASH_MEASURES) + 1) + " |")
             continue
@@ -391,7 +390,7 @@ def preset_rows(raw: Path, sp: pd.DataFrame, impacts: int) -> list[str]:
             verdict = "no" if "no" in verdicts else ("yes" if all(v == "yes" for v in verdicts) else "undecided")
             L.append(f"| {name} | {t_c:g} | {frac} | {against} | "
                      + " | ".join(_pm(r, ref_name, m) for m in A.SPLASH_MEASURES)
-                     + f" | {verdict} | {default_dt / dt:.2g} |")
+                     + f" | {verdict} | {step['default'] / step[name]:.2g} |")
     return L
 
 
@@ -633,8 +632,7 @@ def main() -> None:
             run_splash(raw, engines, laws, args.impacts, [float(t) for t in args.splash_t_c.split(",")])
         if "cost" in parts:
             run_cost(raw, engines, args.cost_repeat)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    meta = {"commit": commit, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": platform.node(),
+    meta = {"commit": commit(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "machine": platform.node(),
             "impacts": args.impacts, "wall": time.perf_counter() - t0}
     tabulate(out, raw, args.impacts, meta)
 

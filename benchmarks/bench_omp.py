@@ -17,13 +17,12 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from record import results_dir  # benchmarks/record.py: this script's folder is on sys.path
+from record import commit, results_dir  # benchmarks/record.py: this script's folder is on sys.path
 
 from aeolian.dem.runner import run
 from aeolian.scene import resolve
@@ -63,10 +62,9 @@ def main(argv=None) -> int:
                     r = one(engine, pair, size, threads, args.duration, Path(tmp))
                     rows.append(r)
                     print(json.dumps(r), flush=True)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"commit": commit, "machine": platform.node(), "cores": os.cpu_count(),
+    out.write_text(json.dumps({"commit": commit(), "machine": platform.node(), "cores": os.cpu_count(),
                                "command": " ".join(["python", *sys.argv]), "rows": rows}, indent=1))
     print("\n| engine | pair | grains | threads | wall (s) | CPU (s) | atom-steps/s | load |\n|---|---|---|---|---|---|---|---|")
     for r in rows:

@@ -30,7 +30,7 @@ import time
 import warnings
 from pathlib import Path
 
-from record import results_dir  # benchmarks/record.py: this script's folder is on sys.path
+from record import commit, results_dir  # benchmarks/record.py: this script's folder is on sys.path
 
 EXAMPLE = Path("/usr/share/doc/yade/examples/FluidCouplingVANS1D/twoWayCoupling/"
                "sedimentTransportExample_1DRANSCoupling.py")
@@ -126,8 +126,7 @@ def main() -> None:
                 rows.append({"code": f"aeolian {engine}", "numerics": numerics,
                              **rates(run_aeolian(engine, numerics, args.time, Path(d)))})
                 print(f"{rows[-1]['code']} {numerics}: {rows[-1]['contact_times_per_cpu_s']:.3g}", flush=True)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    meta = {"commit": commit, "command": "python benchmarks/bench_peer.py " + " ".join(sys.argv[1:]),
+    meta = {"commit": commit(), "command": "python benchmarks/bench_peer.py " + " ".join(sys.argv[1:]),
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(t0)), "wall_seconds": round(time.time() - t0),
             "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0]}
     args.out.mkdir(parents=True, exist_ok=True)
