@@ -34,6 +34,13 @@ BED_VERSION = 4  # part of the bed hash: beds of an earlier recipe (a regular gl
 # restart, skin 0.1 -> 0.5 d_max: LAMMPS 1000 grains 2.95e6 -> 7.2e6, 4000 grains 2.98e6 -> 5.59e6, LIGGGHTS 1000
 # grains 3.0e6 -> 4.9e6 (loaded machine; benchmarks/bench_dem.py prints the old-skin row next to the default).
 NEIGHBOR_SKIN = 0.5
+# LAMMPS neighbour-bin edge in units of the neighbour cutoff (d_max + skin); the engine's default is 1/2. A rebuild
+# clears every bin of the box, and a tall box (wind.top of 4000-10000 d at s = 2e5, rebuilt every few steps by grains
+# at 100-400 sqrt(g d)) holds ~1e6 bins of the default size for a few hundred grains; bins of the whole cutoff are
+# 4x (quasi-2D) to 8x (3D) fewer. Speed only: the forces are those of the default bins to round-off
+# (tests/test_dem_decks.py), the cost is benchmarks/bench_bins.py (BENCHMARKS.md, "Neighbour bins"). LIGGGHTS keeps
+# its default: no LIGGGHTS scene has a tall box.
+NEIGHBOR_BIN = 1.0
 
 
 def _env(engine: str) -> jinja2.Environment:
@@ -73,6 +80,7 @@ def _base_context(scene: Scene, engine: str, lammps_pair: str = "legacy") -> dic
         "c": c,
         "dt": scene.dt,
         "skin": NEIGHBOR_SKIN * scene.grains.d_max,
+        "binsize": NEIGHBOR_BIN * neighbor_cutoff(scene),
         "top": scene.wind.top,
         "planar": scene.domain.kind == "quasi2d",
         "y_plane": scene.box_Ly / 2.0,
@@ -82,6 +90,11 @@ def _base_context(scene: Scene, engine: str, lammps_pair: str = "legacy") -> dic
         "t_c": t_c,
         "lammps_pair": lammps_pair,
     }
+
+
+def neighbor_cutoff(scene: Scene) -> float:
+    """The engines' neighbour cutoff: the contact range of the largest pair (d_max) plus the skin."""
+    return (1.0 + NEIGHBOR_SKIN) * scene.grains.d_max
 
 
 # ------------------------------------------------------------------------------------------------ lattice

@@ -164,6 +164,21 @@ def settle(engine, scene: Scene, bed: list, duration: float = 10.0, every: float
         return [(b[0], b[1], b[2], float(x[i, 0]), float(x[i, 2])) for i, b in enumerate(sorted(bed))], speeds
 
 
+def forces_by_bins(engine, scene: Scene, bed_data: str, sizes: list[float]) -> list[np.ndarray]:
+    """The force on every grain of the bed in the data file `bed_data` at its first step under the transport deck
+    (contacts and gravity, no wind, nobody launched), in id order, with each neighbour-bin edge of `sizes` (0: the
+    engine's default)."""
+    with tempfile.TemporaryDirectory() as d:
+        engine.commands(decks.render_transport(scene, engine.name, bed_data=bed_data, outdir=d,
+                                               with_dumps=False).splitlines())
+        out = []
+        for size in sizes:
+            engine.command(f"neigh_modify binsize {size!r}")
+            engine.run(0)
+            out.append(_by_id(engine, "f"))
+        return out
+
+
 def _by_id(engine, name: str) -> np.ndarray:
     """Per-atom array `name` of this process's atoms in id order."""
     return np.asarray(engine.array(name))[np.argsort(engine.array("id"))].copy()
