@@ -20,9 +20,9 @@ CONFIGS = ROOT / "workflow" / "config"
 SMOKE_SWEEP = CONFIGS / "sweeps" / "smoke.tsv"
 FIGURES = ["fig1", "fig2", "fig3", "fig4", "figS1", "figS2", "figS3"]
 # shared beds per config (see test_dry_run): one per engine, domain, contact time and top; quick: LAMMPS at t_c =
-# 0.03, 0.025 (s = 2000, tau >= 0.06), 0.02 (s = 2e4), 0.01 and 0.007 (s = 2e5, 6 d bed), the 20 d bed, the 3D box;
-# LIGGGHTS at t_c = 0.03 and 0.025 (tau = 0.08)
-BEDS = {"smoke": 1, "quick": 9, "paper": 16}
+# 0.03, 0.025 (s = 2000, tau >= 0.06), 0.02 (s = 2e4), 0.01, 0.007 and 0.005 (s = 2e5, 6 d bed), the 20 d bed, the
+# 3D box; LIGGGHTS at t_c = 0.03 and 0.025 (tau = 0.08)
+BEDS = {"smoke": 1, "quick": 10, "paper": 16}
 
 
 def snakemake(workdir: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:

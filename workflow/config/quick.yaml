@@ -28,14 +28,15 @@ dem:
     # s >= 1e4: grains respond slowly to the wind (drag time ~ v_s): a faster launch keeps the launched grains
     # saltating; hops reach higher (top 1000), grains ~150 sqrt(g d) (t_c = 0.02)
     - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, time.duration: 150.0, wind.top: 1000.0, contact.t_c: 0.02}}
-    # s >= 1e5: hops of up to ~4000 d (top 4000), grains ~200-400 sqrt(g d) (t_c = 0.01), the build-up from rest is
-    # slow (300 time units), and few grains move, so a thinner bed (6 d) halves the cost; from tau = 0.08 t_c = 0.007.
-    # These runs touch the top and exceed the soft-contact bound now and then (their summaries and the report say
-    # so): a top and t_c that avoid both (10000, 0.005) double their cost and take make run past 30 min
-    # (docs/validation.md, "The quick config")
-    - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 4000.0, time.duration: 300.0, domain.bed_depth: 6.0,
+    # s >= 1e5: hops beyond 6000 d (top 10000; a higher top lets grains rise into a faster wind, so the fastest
+    # grains grow with it), grains ~250 sqrt(g d) (t_c = 0.01), the build-up from rest is slow (300 time units), and
+    # few grains move, so a thinner bed (6 d) halves the cost; from tau = 0.03 grains reach ~350 sqrt(g d)
+    # (t_c = 0.007), at tau = 0.1 ~550 (t_c = 0.005). The tall box is affordable because the LAMMPS decks bin the
+    # neighbours by the whole cutoff (aeolian.decks.NEIGHBOR_BIN)
+    - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 10000.0, time.duration: 300.0, domain.bed_depth: 6.0,
                             contact.t_c: 0.01}}
-    - {s_min: 1.0e+5, tau_min: 0.08, set: {contact.t_c: 0.007}}
+    - {s_min: 1.0e+5, tau_min: 0.03, set: {contact.t_c: 0.007}}
+    - {s_min: 1.0e+5, tau_min: 0.08, set: {contact.t_c: 0.005}}
     - {s_min: 200, s_max: 200, tau_min: 0.2, set: {domain.bed_depth: 20.0, time.duration: 200.0}}
   creep:
     s: [2000]
