@@ -5,7 +5,7 @@ volume over the bin size cubed, almost all of it empty air when the reflective t
 of a few hundred grains (s = 2e5, wind.top 4000-10000), and the rebuilds come every few steps there (grains at
 100-400 sqrt(g d) cross half the skin in 2-5 steps). Bins as wide as the cutoff are 8x fewer (3D; 4x quasi-2D, whose
 box is one bin wide); in the dense bed each grain then checks more candidates, which this measures as well. The
-forces do not change (tests/test_dem_decks.py); LIGGGHTS keeps its default bins (no LIGGGHTS scene has a tall box).
+forces do not change (tests/test_dem_decks.py); LIGGGHTS keeps its default bins (docs/dem.md, "Decks").
 
 Each case is a coupled run (aeolian.dem.runner, 40 time units from launched grains, no profiles) on its own bed,
 once with the decks' bins and once with the engine default (`neigh_modify binsize 0`, given as an engine command),
