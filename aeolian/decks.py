@@ -36,11 +36,11 @@ BED_VERSION = 4  # part of the bed hash: beds of an earlier recipe (a regular gl
 NEIGHBOR_SKIN = 0.5
 # LAMMPS neighbour-bin edge in units of the neighbour cutoff (d_max + skin); the engine's default is 1/2. A rebuild
 # clears every bin of the box, and a tall box (wind.top of 4000-10000 d at s = 2e5, rebuilt every few steps by grains
-# at 100-400 sqrt(g d)) holds ~1e6 bins of the default size for a few hundred grains; bins of the whole cutoff are
-# 4x (quasi-2D) to 8x (3D) fewer. Speed only: the forces are those of the default bins to round-off
-# (tests/test_dem_decks.py), the cost is benchmarks/bench_bins.py (BENCHMARKS.md, "Neighbour bins"). LIGGGHTS keeps
-# its default until its beds under wider bins are shown as stable on reload (docs/dem.md, "Decks"), so the paper
-# config's LIGGGHTS rows at s >= 2e5 (tops 20000-60000) still pay for the empty bins.
+# at 100-400 sqrt(g d)) holds ~1e6 bins of the default size for a few hundred grains; bins of the whole cutoff are 4x
+# (quasi-2D) to 8x (3D) fewer, and no slower in a dense bed. Speed only: the forces are those of the default bins to
+# round-off (tests/test_dem_decks.py), the cost is benchmarks/bench_bins.py (BENCHMARKS.md, "Neighbour bins").
+# LIGGGHTS keeps its default until its beds under wider bins are shown as stable on reload (docs/dem.md, "Decks"), so
+# the paper config's LIGGGHTS rows at s >= 2e5 (tops 20000-60000) still pay for the empty bins.
 NEIGHBOR_BIN = 1.0
 
 
