@@ -3,8 +3,8 @@
 A preset is a set of dotted-key overrides (the keys of :meth:`aeolian.scene.Scene.with_overrides`) applied to the
 scene before validation: in a scene file, the preset's keys win over the file's values; with
 ``with_overrides(["preset=fast", "time.dt=..."])`` assignments after the preset win over it.
-The choices and their measured error and cost are in docs/presets.md and BENCHMARKS.md
-(``benchmarks/bench_error_cost.py``).
+The choices and their measured error and cost are in docs/presets.md and BENCHMARKS.md (the splash:
+``benchmarks/bench_accuracy.py``; Q and the bed of long runs: ``benchmarks/bench_presets.py``).
 """
 
 from __future__ import annotations

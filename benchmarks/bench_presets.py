@@ -5,9 +5,10 @@ time units on its seeds (the first of calibrate_errors.SEEDS; each seed its own 
 as the workflow does (benchmarks/calibrate_errors.py: the run record's steady window and Q, the block bootstrap of
 z_bed, phi(0), tau_g(0) and lambda). The ensembles:
 
-  reference  fine numerics (bench_error_cost.REFERENCE): t_c = 0.02, dt = t_c/30, drag every step, wind every 50
-             steps, wind.dz = 0.25; not the splash study's stiff reference (t_c = 0.01 at t_c/80), which would
-             cost ~12x the default per run
+  reference  fine numerics (REFERENCE): t_c = 0.02, dt = t_c/30, drag every step, wind every 50 steps,
+             wind.dz = 0.25; not the splash study's stiff reference (t_c = 0.01 at t_c/80), which would cost ~12x
+             the default per run. `accurate` differs from it only in the drag interval (every 10 steps), on the
+             same beds: their difference is the coupling interval's effect
   default    the smoke scene as shipped (t_c = 0.03, dt = t_c/20, drag every 10 steps, wind every 100)
   fast, accurate   aeolian.presets
 
@@ -18,7 +19,7 @@ Cost: the engine loop's CPU seconds per time unit (the runs' own record), mean o
 the default; runs that shared the machine two at a time.
 
 Finished runs are analysed, not run again (their directories: RUNS/<ensemble>/seed-<seed>), so a second call
-only adds missing seeds or ensembles.
+only adds missing seeds or ensembles; an ensemble takes the first --seeds seeds and any later seed already finished.
 
     nice -n 10 .venv/bin/python benchmarks/bench_presets.py [--runs DIR] [--seeds 8] [--jobs 2] [--only NAME ...]
         [--out benchmarks/results]
@@ -35,10 +36,12 @@ from pathlib import Path
 
 import numpy as np
 
-from bench_error_cost import REFERENCE
 from calibrate_errors import OBSERVABLES, SEEDS, one
 from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
+T_C_REF = 0.02
+REFERENCE = [f"contact.t_c={T_C_REF}", f"time.dt={T_C_REF / 30.0!r}", "coupling.every=1", "coupling.wind_every=50",
+             "coupling.window=1.5", "wind.dz=0.25"]
 TOL_Q = 0.10  # issue target: a preset's Q within 10% of the fine reference
 ENSEMBLES = {"reference": REFERENCE, "default": [], "fast": ["preset=fast"], "accurate": ["preset=accurate"]}
 ABSOLUTE = {"z_bed"}  # differences in d; the others relative to the reference's mean
@@ -58,6 +61,11 @@ def ensemble(root: Path, seeds: tuple[int, ...], extra: list[str], jobs: int) ->
         return list(pool.map(row, seeds))
 
 
+def seeds(root: Path, n: int) -> tuple[int, ...]:
+    """The first `n` of calibrate_errors.SEEDS, and any later one already finished in `root` (it costs nothing)."""
+    return SEEDS[:n] + tuple(s for s in SEEDS[n:] if (root / f"seed-{s}" / "DONE").exists())
+
+
 def mean_se(values) -> tuple[float, float, int]:
     v = np.array([x for x in values if x is not None and np.isfinite(x)], float)
     return float(v.mean()), float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan"), int(v.size)
@@ -70,14 +78,16 @@ def verdict(diff: float, se: float, tol: float) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", default="results/validation/presets", help="run directories, one folder per ensemble")
-    ap.add_argument("--seeds", type=int, default=8, help="seeds per ensemble (the first of calibrate_errors.SEEDS)")
+    ap.add_argument("--seeds", type=int, default=8,
+                    help="seeds per ensemble (the first of calibrate_errors.SEEDS; later ones already run are added)")
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (one engine process on one core each)")
     ap.add_argument("--only", nargs="+", choices=list(ENSEMBLES), help="these ensembles (the reference always)")
     add_out_option(ap)
     args = ap.parse_args()
     names = ["reference"] + [n for n in ENSEMBLES if n != "reference" and (not args.only or n in args.only)]
     rec = Record("bench_presets", args.out)
-    runs = {n: ensemble(Path(args.runs) / n, SEEDS[:args.seeds], ENSEMBLES[n], args.jobs) for n in names}
+    runs = {n: ensemble(Path(args.runs) / n, seeds(Path(args.runs) / n, args.seeds), ENSEMBLES[n], args.jobs)
+            for n in names}
 
     ref = {k: mean_se(r[k] for r in runs["reference"]) for k in OBSERVABLES}
     cost_default = mean_se(r["cpu_per_t"] for r in runs["default"])[0] if "default" in runs else float("nan")

@@ -26,7 +26,7 @@ import record
 import render
 
 HERE = Path(__file__).resolve().parent
-SLOW = {"bench_error_cost", "bench_accuracy", "bench_presets"}  # tens of DEM runs: skipped by --quick
+SLOW = {"bench_accuracy", "bench_presets"}  # tens of DEM runs: skipped by --quick
 QUICK_ARGS = {"bench_engines": ["--grains", "500", "--steps", "500"],
               "bench_analysis": ["--atoms", "1000", "--frames", "20", "--insitu", "1000"],
               "bench_dem": ["--grains", "1000", "--repeat", "1"]}  # default --time: it keys its warm-up run by size only
