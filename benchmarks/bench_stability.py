@@ -34,7 +34,7 @@ import numpy as np
 
 from aeolian import decks
 from aeolian.engines import EngineError, run_in_process
-from aeolian.scene import GRAIN_MASS, resolve
+from aeolian.scene import resolve
 from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 FRACTIONS = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.8, 1.0)  # dt / t_c, swept upward

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.bed import focal_point, value_at, with_bed_frame
+from analysis.bed import with_bed_frame
 from analysis.fits import fit_rheology, fit_splash, fit_transport, rheology_points, sustained_transport
 from aeolian.dem import record as rec
 from aeolian.paper import REPORTED
