@@ -11,7 +11,10 @@ z_bed, phi(0), tau_g(0) and lambda). The ensembles:
              same beds: their difference is the coupling interval's effect
   default    the smoke scene as shipped (t_c = 0.03, dt = t_c/20, drag every 10 steps, wind every 100)
   fast, accurate   aeolian.presets
+  default_drag_every_step   the default with the drag every step (coupling.every = 1), on the default's beds
 
+Pairs on the same beds (PAIRS: accurate and the reference, the default with and without the drag every step)
+also get the mean paired difference per observable, which the beds' own scatter does not blur.
 Per ensemble and observable: the mean with its standard error (seed scatter / sqrt(seeds)) and the difference to
 the reference's mean with the combined standard error, relative to the reference (z_bed: in d). Verdict on Q
 against TOL_Q: `yes` if |difference| + 2 s.e. <= TOL_Q, `no` if |difference| - 2 s.e. > TOL_Q, else `undecided`.
@@ -43,7 +46,10 @@ T_C_REF = 0.02
 REFERENCE = [f"contact.t_c={T_C_REF}", f"time.dt={T_C_REF / 30.0!r}", "coupling.every=1", "coupling.wind_every=50",
              "coupling.window=1.5", "wind.dz=0.25"]
 TOL_Q = 0.10  # issue target: a preset's Q within 10% of the fine reference
-ENSEMBLES = {"reference": REFERENCE, "default": [], "fast": ["preset=fast"], "accurate": ["preset=accurate"]}
+# accurate differs from the reference, and default_drag_every_step from the default, in the drag interval alone
+ENSEMBLES = {"reference": REFERENCE, "default": [], "fast": ["preset=fast"], "accurate": ["preset=accurate"],
+             "default_drag_every_step": ["coupling.every=1"]}
+PAIRS = {"accurate": "reference", "default_drag_every_step": "default"}  # same beds: paired by seed
 ABSOLUTE = {"z_bed"}  # differences in d; the others relative to the reference's mean
 
 
@@ -82,6 +88,7 @@ def main() -> None:
                     help="seeds per ensemble (the first of calibrate_errors.SEEDS; later ones already run are added)")
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (one engine process on one core each)")
     ap.add_argument("--only", nargs="+", choices=list(ENSEMBLES), help="these ensembles (the reference always)")
+    ap.add_argument("--runs-note", default="", help="where and at which commits the runs were made, if not here")
     add_out_option(ap)
     args = ap.parse_args()
     names = ["reference"] + [n for n in ENSEMBLES if n != "reference" and (not args.only or n in args.only)]
@@ -116,7 +123,21 @@ def main() -> None:
         table.add(*cells, q, cost, cost / cost_default)
         values[n] = {"diff": diffs, "Q_within": q, "cpu_per_t": cost, "cost_over_default": cost / cost_default,
                      "seeds": len(runs[n])}
-    rec.values(ensembles=values, tol_q=TOL_Q, duration=600.0, runs=runs)
+    paired = rec.table("paired", "The drag interval on the same beds: mean paired difference (first - second) ± its "
+                       "standard error over the seeds both hold (relative, z_bed in d)",
+                       [("pair", ""), ("seeds", "d")] + [(k, "") for k in OBSERVABLES])
+    for a, b in PAIRS.items():
+        if a not in runs or b not in runs:
+            continue
+        other = {r["seed"]: r for r in runs[b]}
+        cells = []
+        for k in OBSERVABLES:
+            d = np.array([r[k] - other[r["seed"]][k] for r in runs[a] if r["seed"] in other])
+            scale = 1.0 if k in ABSOLUTE else float(np.mean([other[r["seed"]][k] for r in runs[a] if r["seed"] in other]))
+            m, e = d.mean() / scale, d.std(ddof=1) / np.sqrt(d.size) / scale
+            cells.append(f"{m:+.3f} ± {e:.3f}" if k in ABSOLUTE else f"{m:+.1%} ± {e:.1%}")
+        paired.add(f"{a} - {b}", int(d.size), *cells)
+    rec.values(ensembles=values, tol_q=TOL_Q, duration=600.0, runs=runs, runs_note=args.runs_note)
     rec.save()
 
 if __name__ == "__main__":
