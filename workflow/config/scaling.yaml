@@ -5,7 +5,7 @@
 # dumps (dem.creep; here 6 frames); its fit is the reference set's. Only the fits are asked for:
 #   .venv/bin/snakemake --profile workflow/profiles/default --configfile workflow/config/scaling.yaml --cores 2 \
 #       results/scaling/dem/fit_transport.csv
-# (~20 min on 2 cores).
+# (31 min on 2 cores beside other runs: docs/validation.md, "V at s = 200 and 2e4").
 name: scaling
 results: results/scaling
 model:
