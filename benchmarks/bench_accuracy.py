@@ -340,12 +340,18 @@ def _pm(row, prefix, m, rel=True) -> str:
     return txt if ok else f"{txt} (not resolved)"
 
 
+def verdict(diff: float, sem: float, tol: float) -> str:
+    """A difference within `tol` (|diff| + 2 sem <= tol): 'yes'; beyond it (|diff| - 2 sem > tol): 'no'; else
+    'undecided'."""
+    return "yes" if abs(diff) + 2 * sem <= tol else ("no" if abs(diff) - 2 * sem > tol else "undecided")
+
+
 def _allows(row, prefix, m, tol) -> str:
-    """within `tol` (|mean| + 2 sem <= tol), beyond it (|mean| - 2 sem > tol), or undecided."""
+    """The verdict on measure `m` of a table row against reference `prefix` ('n/a' where it is not measured)."""
     d, s = row.get(f"{prefix}_{m}_rel"), row.get(f"{prefix}_{m}_rel_sem")
     if d is None or not np.isfinite(d):
         return "n/a"
-    return "yes" if abs(d) + 2 * s <= tol else ("no" if abs(d) - 2 * s > tol else "undecided")
+    return verdict(d, s, tol)
 
 
 def preset_numerics() -> dict[str, tuple[float, str]]:

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_accuracy import verdict
 from calibrate_errors import OBSERVABLES, SEEDS, one
 from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
@@ -72,13 +73,10 @@ def seeds(root: Path, n: int) -> tuple[int, ...]:
     return SEEDS[:n] + tuple(s for s in SEEDS[n:] if (root / f"seed-{s}" / "DONE").exists())
 
 
-def mean_se(values) -> tuple[float, float, int]:
+def mean_se(values) -> tuple[float, float]:
+    """Mean and standard error of the finite values."""
     v = np.array([x for x in values if x is not None and np.isfinite(x)], float)
-    return float(v.mean()), float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan"), int(v.size)
-
-
-def verdict(diff: float, se: float, tol: float) -> str:
-    return "yes" if abs(diff) + 2 * se <= tol else ("no" if abs(diff) - 2 * se > tol else "undecided")
+    return float(v.mean()), float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan")
 
 
 def main() -> None:
@@ -108,7 +106,7 @@ def main() -> None:
     for n in names:
         cells, diffs = [n, len(runs[n])], {}
         for k in OBSERVABLES:
-            m, se, _ = mean_se(r[k] for r in runs[n])
+            m, se = mean_se(r[k] for r in runs[n])
             cells.append(f"{m:.4g} ± {se:.2g}")
             if n == "reference":
                 cells.append("")
@@ -130,15 +128,17 @@ def main() -> None:
         if a not in runs or b not in runs:
             continue
         other = {r["seed"]: r for r in runs[b]}
+        both = [(r, other[r["seed"]]) for r in runs[a] if r["seed"] in other]
         cells = []
         for k in OBSERVABLES:
-            d = np.array([r[k] - other[r["seed"]][k] for r in runs[a] if r["seed"] in other])
-            scale = 1.0 if k in ABSOLUTE else float(np.mean([other[r["seed"]][k] for r in runs[a] if r["seed"] in other]))
+            d = np.array([x[k] - y[k] for x, y in both])
+            scale = 1.0 if k in ABSOLUTE else float(np.mean([y[k] for _, y in both]))
             m, e = d.mean() / scale, d.std(ddof=1) / np.sqrt(d.size) / scale
             cells.append(f"{m:+.3f} ± {e:.3f}" if k in ABSOLUTE else f"{m:+.1%} ± {e:.1%}")
-        paired.add(f"{a} - {b}", int(d.size), *cells)
+        paired.add(f"{a} - {b}", len(both), *cells)
     rec.values(ensembles=values, tol_q=TOL_Q, duration=600.0, runs=runs, runs_note=args.runs_note)
     rec.save()
+
 
 if __name__ == "__main__":
     main()
