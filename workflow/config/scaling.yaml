@@ -1,8 +1,10 @@
 # scaling: steady transport rates at s = 200 and 2e4 for the Eq. M1a fits of Fig. 1 (V/s^(1/3) against 1.6, Eq. M1b),
 # which the quick config's runs (120-150 time units) are too short to give. The quick config's scenes and bands
 # (s >= 1e4: faster launch, top 1000, t_c = 0.02) on Delta_x = 100 (~1,050 grains), 600 time units, extended to
-# 900 while Q is not steady. One s = 2000 run is there because every config names a Fig. 3c run with contact
-# dumps (dem.creep; here 6 frames); its fit is the reference set's. Only the fits are asked for:
+# 900 while Q is not steady; at s = 2e4, whose Q(t) has autocorrelation times of 20-40 time units and transients of
+# 130-270, 1200 extended to 2100 (a steady mean needs a window of 20 autocorrelation times). One s = 2000 run is
+# there because every config names a Fig. 3c run with contact dumps (dem.creep; here 6 frames); its fit is the
+# reference set's. Only the fits are asked for:
 #   .venv/bin/snakemake --profile workflow/profiles/default --configfile workflow/config/scaling.yaml --cores 2 \
 #       results/scaling/dem/fit_transport.csv
 # (31 min on 2 cores beside other runs: docs/validation.md, "V at s = 200 and 2e4").
@@ -20,7 +22,8 @@ dem:
     outputs.restart_every: 100.0
     contact.t_c: 0.03
   overrides:
-    - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, wind.top: 1000.0, contact.t_c: 0.02}}
+    - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, wind.top: 1000.0, contact.t_c: 0.02, time.duration: 1200.0,
+                            time.max_duration: 2100.0}}
   creep:
     s: [2000]
     engine: [lammps]
