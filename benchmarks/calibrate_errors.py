@@ -1,7 +1,8 @@
 """Are the quoted errors true? Single-run errors of Q, z_bed, phi(0), tau_g(0) and lambda against the scatter of the
 same observables over independent seeds.
 
-    .venv/bin/python benchmarks/calibrate_errors.py [--seeds 8] [--set KEY=VALUE ...] [--ranks N] [--out DIR]
+    .venv/bin/python benchmarks/calibrate_errors.py [--seeds 8] [--set KEY=VALUE ...] [--engine liggghts] [--ranks N]
+        [--out DIR]
 
 Each seed: the smoke scene (s = 2000, tau = 0.05, Delta_x = 100, ~1,040 grains) run for 600 time units with in-situ
 profiles in time blocks from t = 60, its own bed and launch; two runs at a time; each run analysed as the workflow
@@ -51,10 +52,11 @@ def value(out: dict, key: str) -> tuple[float, float]:
     return float(v if v is not None else np.nan), float(out.get(f"{key}_err", np.nan) or np.nan)
 
 
-def one(root: Path, seed: int, extra: list[str], analyse_only: bool = False, ranks: int = 1) -> dict:
+def one(root: Path, seed: int, extra: list[str], analyse_only: bool = False, ranks: int = 1,
+        engine: str = "lammps") -> dict:
     out = root / f"seed-{seed}"
     if not analyse_only:
-        run(resolve("smoke").with_overrides([*BASE, f"seed={seed}", *extra]), "lammps", out, beds=root / "beds",
+        run(resolve("smoke").with_overrides([*BASE, f"seed={seed}", *extra]), engine, out, beds=root / "beds",
             progress=False, ranks=ranks)
     elif not (out / "DONE").exists():
         raise SystemExit(f"--reanalyse: {out} is not a finished run; run the seeds first (drop --reanalyse)")
@@ -123,6 +125,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="results/validation/errors")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (each is one engine process on one core)")
+    ap.add_argument("--engine", default="lammps", choices=("lammps", "liggghts"),
+                    help="the DEM engine of every run (--compare two ensembles to set one engine against the other)")
     ap.add_argument("--ranks", type=int, default=1,
                     help="MPI ranks per run (docs/mpi.md); keep --jobs x --ranks within the machine's cores")
     ap.add_argument("--table", metavar="JSON", help="recompute the table of an existing calibrate_errors.json (no runs)")
@@ -146,7 +150,7 @@ def main(argv=None) -> int:
     # the commit the runs start from (the code each engine child imports), not the one at their end
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks), SEEDS[:args.seeds]))
+        rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks, args.engine), SEEDS[:args.seeds]))
     tab = table(rows)
     command, wall = " ".join(["python", *sys.argv]), round(time.monotonic() - t0)
     path = root / "calibrate_errors.json"
@@ -158,7 +162,7 @@ def main(argv=None) -> int:
             "runs_wall_seconds": before.get("wall_seconds")}
     else:
         runs = {"runs_commit": commit, "runs_command": command, "runs_wall_seconds": wall}
-    meta = {"analysis_commit": commit, "command": command, "wall_seconds": wall, **runs, "ranks": args.ranks,
+    meta = {"analysis_commit": commit, "command": command, "wall_seconds": wall, **runs, "engine": args.engine, "ranks": args.ranks,
             "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
             "runs": rows, "table": tab}
     path.write_text(json.dumps(meta, indent=1))
