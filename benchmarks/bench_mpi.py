@@ -34,6 +34,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from record import commit  # benchmarks/record.py: this script's folder is on sys.path
+
 RESULTS = Path(__file__).resolve().parent / "results"
 # observables of the in-situ profiles compared between rank counts (analysis.run.summarize_run)
 PROFILE_OBSERVABLES = ("z_bed", "phi0", "lambda")
@@ -42,12 +44,7 @@ PROFILE_DIGITS = {"z_bed": "4g", "phi0": "3g", "lambda": "3g"}
 
 
 def _meta(argv) -> dict:
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent).stdout.strip()
-    except OSError:
-        commit = None
-    return {"commit": commit, "machine": platform.machine(), "cpus": os.cpu_count(), "node": platform.node(),
+    return {"commit": commit(), "machine": platform.machine(), "cpus": os.cpu_count(), "node": platform.node(),
             "command": " ".join([Path(sys.argv[0]).name, *argv]), "date": time.strftime("%Y-%m-%dT%H:%M:%SZ",
                                                                                        time.gmtime())}
 

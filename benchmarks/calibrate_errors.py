@@ -27,7 +27,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -38,6 +37,7 @@ import numpy as np
 from aeolian.dem.runner import run
 from aeolian.scene import resolve
 from analysis.run import summarize_run
+from record import commit  # benchmarks/record.py: this script's folder is on sys.path
 
 SEEDS = (10007, 10009, 10037, 10039, 10061, 10067, 10069, 10079, 10091, 10093, 10099, 10103, 10111, 10133, 10139,
          10141)  # primes above 10000
@@ -148,7 +148,7 @@ def main(argv=None) -> int:
     root.mkdir(parents=True, exist_ok=True)
     t0, load0 = time.monotonic(), os.getloadavg()[0]
     # the commit the runs start from (the code each engine child imports), not the one at their end
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    code = commit()
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks, args.engine), SEEDS[:args.seeds]))
     tab = table(rows)
@@ -161,8 +161,9 @@ def main(argv=None) -> int:
             "runs_commit": before.get("commit"), "runs_command": before.get("command"),
             "runs_wall_seconds": before.get("wall_seconds")}
     else:
-        runs = {"runs_commit": commit, "runs_command": command, "runs_wall_seconds": wall}
-    meta = {"analysis_commit": commit, "command": command, "wall_seconds": wall, **runs, "engine": args.engine, "ranks": args.ranks,
+        runs = {"runs_commit": code, "runs_command": command, "runs_wall_seconds": wall}
+    meta = {"analysis_commit": code, "command": command, "wall_seconds": wall, **runs, "engine": args.engine,
+            "ranks": args.ranks,
             "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
             "runs": rows, "table": tab}
     path.write_text(json.dumps(meta, indent=1))

@@ -24,7 +24,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -38,6 +37,7 @@ from aeolian.scene import resolve
 from aeolian.wind import WindSolver
 from analysis.fits import fit_transport
 from analysis.lab import creyssels_at, read_lab
+from record import commit  # benchmarks/record.py: this script's folder is on sys.path
 
 LAB = Path(__file__).resolve().parents[2] / "shared" / "data" / "lab_transport.csv"
 SEEDS = (10007, 10009, 10037, 10039, 10061, 10067, 10069, 10079, 10091, 10093)
@@ -120,12 +120,12 @@ def main(argv=None) -> int:
     jobs = [(d, c, float(t), seed) for d in args.drags.split(",") for c in args.closures.split(",")
             for t in args.taus.split(",") for seed in SEEDS[:args.seeds]]
     t0, load0 = time.monotonic(), os.getloadavg()[0]
+    code = commit()  # the code the runs start from, not the one at their end
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(lambda j: one(root, *j, args.set), jobs))
     runs = pd.DataFrame(rows)
     out = tables(runs)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    meta = {"commit": commit, "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
+    meta = {"commit": code, "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
             "wall_seconds": round(time.monotonic() - t0, 1), "machine": platform.node(), "cores": os.cpu_count(),
             "load_start": load0, "load_end": os.getloadavg()[0], "runs": rows, **out}
     (root / "validate_transport.json").write_text(json.dumps(meta, indent=1))

@@ -26,6 +26,7 @@ import pytest
 
 from aeolian.dem import record
 from aeolian.dem.runner import run
+from aeolian.provenance import software
 from aeolian.scene import resolve
 from dem_cli import dem, wait_for
 
@@ -214,7 +215,12 @@ def test_killed_run_resumes_without_gap_or_duplicate(root):
     kept = before[before.step <= step0]
     pd.testing.assert_frame_equal(s.iloc[: len(kept)].reset_index(drop=True), kept.reset_index(drop=True))
     assert s.Q.iloc[len(kept):].mean() > 0  # transport goes on after the resume
-    assert json.loads((out / "summary.json").read_text())["t_end"] == pytest.approx(24.0)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["t_end"] == pytest.approx(24.0)
+    # both starts are on record, the resume with the time the killed start had reached, and the code of each
+    first, second = record.RunRecord(out).read_starts()
+    assert first["t_before"] == 0.0 and second["t_before"] >= 10.5
+    assert summary["software"]["starts"] == 2 and summary["software"]["commits"] == [software()["commit"]]
 
 
 def test_blow_up_stops_with_cause_and_fix_and_no_complete_output(root):

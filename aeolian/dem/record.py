@@ -30,6 +30,7 @@ A run directory holds (complete only when ``DONE`` exists; ``summary.json`` and 
     dumps/contacts.<step>.local  per-contact dumps, if outputs.contacts.every > 0
     restart/                 engine restart + coupling state (restart.<step>, state.<step>.npz; the last two kept)
     engine.log, progress.json, FAILED (only after a failure: the cause and the fix)
+    starts.jsonl             one line per start or resume: UTC time, t reached before it, ranks, the code (software)
     summary.json, DONE
 
 Columns of series.csv (:data:`SERIES_COLUMNS`): t, step, Q (Eq. S5, sum of grain momenta per bed area), moving
@@ -380,7 +381,7 @@ class RunRecord:
     SERIES, SERIES_PARTIAL = "series.csv", "series.csv.partial"
     PROFILES, PROFILE_BLOCKS, WIND_PROFILE = "profiles.csv", "profile_blocks.csv", "wind_profile.csv"
     SUMMARY, DONE, FAILED, PROGRESS, ENGINE_LOG = "summary.json", "DONE", "FAILED", "progress.json", "engine.log"
-    RESTART, DUMPS = "restart", "dumps"
+    RESTART, DUMPS, STARTS = "restart", "dumps", "starts.jsonl"
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
@@ -405,6 +406,7 @@ class RunRecord:
     engine_log = property(lambda self: self.path / self.ENGINE_LOG, doc="engine.log")
     restart_dir = property(lambda self: self.path / self.RESTART, doc="restart/")
     dumps_dir = property(lambda self: self.path / self.DUMPS, doc="dumps/")
+    starts_path = property(lambda self: self.path / self.STARTS, doc="starts.jsonl")
 
     # ---------------------------------------------------------------- lock
     def lock(self, *, shared: bool = False) -> FileLock:
@@ -470,6 +472,20 @@ class RunRecord:
         """Remove FAILED and summary.json of an earlier start (the run is going to be continued)."""
         for name in (self.FAILED, self.SUMMARY):
             self.file(name).unlink(missing_ok=True)
+
+    def log_start(self, entry: dict) -> None:
+        """Append one line to starts.jsonl: a start (or resume) of the run, the time the run had reached before it
+        (``t_before``; 0 for a new run, a resume goes on from the last restart at or below it) and the code it runs
+        (:func:`aeolian.provenance.software`)."""
+        with open(self.starts_path, "a") as f:
+            f.write(json.dumps(entry) + "\n")
+
+    def read_starts(self) -> list[dict]:
+        """The starts logged in starts.jsonl, first first ([] for a directory written before the log existed)."""
+        try:
+            return [json.loads(line) for line in self.starts_path.read_text().splitlines() if line.strip()]
+        except FileNotFoundError:
+            return []
 
     def read_progress(self) -> dict:
         """progress.json (t, step, dt, v_max, t_target), {} if none or unreadable."""

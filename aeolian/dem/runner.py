@@ -35,6 +35,7 @@ from aeolian.dem import _mpi
 from aeolian.dem import record as rec
 from aeolian.dem.bed import prepare_bed
 from aeolian.dem.record import RunRecord, run_identity
+from aeolian.provenance import software
 from aeolian.scene import SAFE_OVERLAP, SOFT_OVERLAP, Scene
 
 EXTEND_FRACTION = 0.25  # a run not steady at time.duration goes on by this fraction of it at a time
@@ -104,6 +105,8 @@ def _run_locked(scene: Scene, engine: str, record: RunRecord, beds, progress: bo
 
     out = record.path
     bed = prepare_bed(scene, engine, Path(beds) if beds else out.parent / "beds", timeout=timeout)
+    record.log_start({"utc": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+                      "t_before": float(record.read_progress().get("t", 0.0)), "ranks": ranks, **software()})
     wall0 = time.monotonic()
     stop = threading.Event()
     bar = threading.Thread(target=_progress, args=(record, scene.time.duration, stop), daemon=True) \
@@ -193,6 +196,7 @@ def _finish(scene: Scene, engine: str, record: RunRecord, bed: Path, result: dic
         **stats, "profiles": profiles, **soft, "warnings": warn,
         "wall_seconds_last_start": wall, "atom_steps_per_second_last_start": result["atom_steps_per_s"],
         "loop_cpu_seconds_last_start": result.get("loop_cpu_seconds"),
+        "software": _software(record),
         **({"mpi_last_start": {k: result[k] for k in ("ranks", "loop_wall_seconds", "loop_cpu_seconds_per_rank",
                                                        "wind_reductions", "wind_reduction_seconds_per_rank")}}
            if result.get("ranks", 1) > 1 else {}),
@@ -205,6 +209,15 @@ def _finish(scene: Scene, engine: str, record: RunRecord, bed: Path, result: dic
     summary["status"], summary["message"] = rec.run_status(summary)
     record.write_summary(summary)
     return summary
+
+
+def _software(record: RunRecord) -> dict:
+    """The code of the run: that of its last start, the number of starts and every commit they ran (more than
+    one: a run resumed by other code)."""
+    starts = record.read_starts()
+    commits = list(dict.fromkeys(s.get("commit") for s in starts))
+    return {**software(), "starts": len(starts), "commits": commits,
+            "modified_at_a_start": any(bool(s.get("modified")) for s in starts)}
 
 
 def _contact_softness(scene: Scene, v_max: float) -> dict:
