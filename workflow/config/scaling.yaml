@@ -1,6 +1,7 @@
 # scaling: steady transport rates at s = 200 and 2e4 for the Eq. M1a fits of Fig. 1 (V/s^(1/3) against 1.6, Eq. M1b),
-# which the quick config's runs (120-150 time units) are too short to give. The quick config's scenes on Delta_x = 100 (~1,050 grains), 600 time units, extended to 900 while Q is not steady; at s = 2e4 (faster
-# launch, top 2000, t_c = 0.015), whose Q(t) has autocorrelation times of 20-40 time units and transients of
+# which the quick config's runs (120-150 time units) are too short to give. The quick config's scenes on
+# Delta_x = 100 (~1,050 grains), 600 time units, extended to 900 while Q is not steady; at s = 2e4 (faster launch,
+# top 2000, t_c = 0.015), whose Q(t) has autocorrelation times of 20-40 time units and transients of
 # 130-270, 1200 extended to 1800 (a steady mean needs a window of 20 autocorrelation times). One s = 2000 run is
 # there because every config names a Fig. 3c run with contact dumps (dem.creep; here 6 frames); its fit is the
 # reference set's. Only the fits are asked for:
