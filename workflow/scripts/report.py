@@ -63,12 +63,7 @@ def dem_numbers(files: dict[str, Path], creep_runs: list[str]) -> dict[str, list
     rheo = json.loads(files["fit_rheology"].read_text())
     focal = json.loads(files["focal"].read_text())
     out = {"fig1": [], "fig3": [], "fig4": []}
-    for _, g in fits.iterrows():
-        label = f"{g['engine']}, {g['closure']}, {g['drag']}, s={g['s']:g}, v_s={g['v_s']:g} ({int(g['nruns'])} runs)"
-        ratio, err = g["V"] / g["s"] ** (1 / 3), g.get("V_err", np.nan) / g["s"] ** (1 / 3)
-        out["fig1"].append(row(f"V/s^(1/3), {label}", ratio, err, paper("V_over_s13"), "fit_transport.csv"))
-        out["fig1"].append(row(f"tau_t, {label}", g["tau_t"], g.get("tau_t_err"), "fitted (Eq. M1a)",
-                               "fit_transport.csv"))
+    out["fig1"] = fit_rows(fits, runs)
     creep = runs[runs["run"].isin(creep_runs)].sort_values("tau")
     if "lambda_err" not in creep:
         creep = creep.assign(lambda_err=np.nan)
@@ -107,6 +102,29 @@ def dem_numbers(files: dict[str, Path], creep_runs: list[str]) -> dict[str, list
         out["fig4"].append(f"| DEM runs {state} | {len(part)} (s = {', '.join(f'{s:g}' for s in sorted(set(part['s'])))}) "
                            f"| {where} | runs.csv, {how} |")
     return out
+
+
+def fit_rows(fits: pd.DataFrame, runs: pd.DataFrame) -> list[str]:
+    """Fig. 1's rows: each Eq. M1a fit's V/s^(1/3) and tau_t, with its runs, how many of them have a steady Q, its
+    chi2/dof and, when it is not ok (a parameter at its bound, an error larger than the value), its status."""
+    out = []
+    for _, g in fits.iterrows():
+        label = (f"{g['engine']}, {g['closure']}, {g['drag']}, s={g['s']:g}, v_s={g['v_s']:g} ({int(g['nruns'])} "
+                 f"runs, {_steady_runs(runs, g)} with a steady Q; chi2/dof {g.get('chi2_dof', np.nan):.3g})")
+        ratio, err = g["V"] / g["s"] ** (1 / 3), g.get("V_err", np.nan) / g["s"] ** (1 / 3)
+        status = str(g.get("status", OK))
+        note = "" if status == OK else f" ({status})"  # a fit at a bound is no measurement: it says so
+        out.append(f"| V/s^(1/3), {label} | {fmt(ratio, err)}{note} | {paper('V_over_s13')} | fit_transport.csv |")
+        out.append(f"| tau_t, {label} | {fmt(g['tau_t'], g.get('tau_t_err'))}{note} | fitted (Eq. M1a) | "
+                   "fit_transport.csv |")
+    return out
+
+
+def _steady_runs(runs: pd.DataFrame, fit: pd.Series) -> int:
+    """How many of the runs of one Eq. M1a fit (its s, v_s, drag law, closure, engine) have a steady Q (status ok)."""
+    keys = [k for k in ("s", "v_s", "drag", "closure", "engine") if k in runs and k in fit]
+    mine = runs[np.logical_and.reduce([runs[k] == fit[k] for k in keys])] if keys else runs.iloc[:0]
+    return int((mine.get("Q_status", pd.Series(dtype=str)) == OK).sum())
 
 
 def model_numbers(sweep_csv: Path) -> list[str]:
