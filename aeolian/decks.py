@@ -5,7 +5,9 @@ Two decks per engine, both readable and runnable by hand (minus the wind, which 
 * ``bed``: grains fall from a loose random cloud (a data file written here) and settle under gravity on the floor;
   the layers the flat floor orders are cut away (CUT_DEPTH), the rest lowered onto the floor, and its lowest
   GLUED_LAYERS, a slice of the random packing, become type 2, the glued layer (the paper's "grain layer at the bottom
-  is glued to the ground"); the bed is written as a data file reused by every run on the same bed.
+  is glued to the ground"); the bed is written as a data file reused by every run on the same bed. With
+  ``domain.glued_layer: row`` the cloud settles instead on a regular row of glued grains on the floor (ROW_SPACING),
+  which nothing cuts: the ordered floor, for studies of what it does to the bed.
 * ``transport``: reads the bed (or a restart), sets the contact law, integrator, gravity, walls, the initial
   condition and the dumps the scene asks for.
 
@@ -26,6 +28,7 @@ from aeolian.scene import Scene
 ENGINES = ("lammps", "liggghts")
 SUFFIX = {"lammps": "lmp", "liggghts": "lig"}
 TEMPLATES = Path(__file__).resolve().parent.parent / "templates"
+ROW_SPACING = 1.0  # d_max: the glued row of domain.glued_layer = row (gaps narrower than any grain)
 LOOSE_SPACING = 1.6  # d_max: the spacing of the loose lattice the bed's grains fall from (room for a random jitter)
 BED_VERSION = 4  # part of the bed hash: beds of an earlier recipe (a regular glued row, one glued layer, a fixed settling time) are not reused
 # Neighbour skin in units of d_max. The lists are exact for any skin (rebuilt when a grain moved skin/2), so this is
@@ -100,37 +103,54 @@ def neighbor_cutoff(scene: Scene) -> float:
 
 # ------------------------------------------------------------------------------------------------ lattice
 def lattice_atoms(scene: Scene) -> np.ndarray:
-    """Initial positions of the bed's grains: rows (id, type, diameter, density, x, y, z), all mobile (type 1).
+    """Initial positions of the bed's grains: rows (id, type, diameter, density, x, y, z), mobile (type 1).
 
     A loose lattice of spacing LOOSE_SPACING d_max, each grain displaced at random by up to the gap it leaves
     (no two grains touch), so that the grains fall as a random cloud, not as a crystal, onto the flat floor; the
-    bed deck glues the lowest layer of the settled packing (type 2, :func:`render_bed`)."""
+    bed deck glues the lowest layer of the settled packing (type 2, :func:`render_bed`). With
+    ``domain.glued_layer: row`` the cloud falls instead onto a regular row of glued grains (type 2, spacing
+    ROW_SPACING d_max) on the floor."""
     rng = np.random.default_rng(scene.seed)
     g, dom = scene.grains, scene.domain
     planar = dom.kind == "quasi2d"
     n_total = settled_grains(scene)
     diam = rng.uniform(g.d_min, g.d_max, n_total) if g.d_max > g.d_min else np.full(n_total, g.d_min)
     a = LOOSE_SPACING * g.d_max
-    nx = max(1, int(dom.Lx // a))
-    ny = 1 if planar else max(1, int(dom.Ly // a))
+    nx, ny = _grid(scene, a)
     ax, ay = dom.Lx / nx, (scene.box_Ly if planar else dom.Ly) / ny
-    per_layer = nx * ny
-    nz = math.ceil(n_total / per_layer)
+    jitter = 0.5 * (min(ax, a) - g.d_max)  # at most half the smallest gap: no overlap
+    rows = []
     z0 = 0.5 * g.d_max + 0.05
+    if dom.glued_layer == "row":  # a regular row of glued grains on the floor, the cloud a jitter clear above it
+        nxg, nyg = _grid(scene, ROW_SPACING * g.d_max)
+        axg, ayg = dom.Lx / nxg, (scene.box_Ly if planar else dom.Ly) / nyg
+        for k in range(nxg * nyg):
+            iy, ix = divmod(k, nxg)
+            y = scene.box_Ly / 2.0 if planar else (iy + 0.5) * ayg
+            rows.append((k + 1, 2, diam[k], 1.0, (ix + 0.5) * axg, y, 0.5 * diam[k]))
+        z0 += g.d_max + jitter
+    per_layer = nx * ny
+    nz = math.ceil((n_total - len(rows)) / per_layer)
     top_needed = z0 + nz * a
     if top_needed > 0.8 * scene.wind.top:
         raise ValueError(f"scene key 'wind.top' = {scene.wind.top}: the initial cloud ({nz} layers) reaches {top_needed:.1f}; "
                          "raise wind.top or lower domain.bed_depth")
-    jitter = 0.5 * (min(ax, a) - g.d_max)  # at most half the smallest gap: no overlap
-    rows = []
-    for k in range(n_total):
+    for k in range(n_total - len(rows)):
         iz, rem = divmod(k, per_layer)
         iy, ix = divmod(rem, nx)
         x = (ix + 0.5) * ax + rng.uniform(-jitter, jitter)
         y = scene.box_Ly / 2.0 if planar else (iy + 0.5) * ay + rng.uniform(-jitter, jitter)
         z = z0 + iz * a + rng.uniform(-jitter, jitter)
-        rows.append((k + 1, 1, diam[k], 1.0, x % dom.Lx, y % scene.box_Ly, max(z, 0.5 * diam[k])))
+        i = len(rows)
+        rows.append((i + 1, 1, diam[i], 1.0, x % dom.Lx, y % scene.box_Ly, max(z, 0.5 * diam[i])))
     return np.array(rows, dtype=float)
+
+
+def _grid(scene: Scene, spacing: float) -> tuple[int, int]:
+    """Columns along x and y of a layer of `spacing` in the scene's box (one along y in quasi-2D)."""
+    nx = max(1, int(scene.domain.Lx // spacing))
+    ny = 1 if scene.domain.kind == "quasi2d" else max(1, int(scene.domain.Ly // spacing))
+    return nx, ny
 
 
 # The flat floor orders the grains that settle on it into rows for ~3 d; the bed deck settles CUT_DEPTH more, cuts
@@ -140,7 +160,10 @@ CUT_DEPTH = 3.0
 
 
 def settled_grains(scene: Scene) -> int:
-    """Grains that settle in the bed deck: the scene's bed and the CUT_DEPTH layer it cuts away."""
+    """Grains that settle in the bed deck: the scene's bed and the CUT_DEPTH layer it cuts away (none cut on a
+    glued row)."""
+    if scene.domain.glued_layer == "row":
+        return scene.n_grains
     return int(round(scene.n_grains * (scene.domain.bed_depth + CUT_DEPTH) / scene.domain.bed_depth))
 
 
@@ -160,6 +183,8 @@ def bed_cut(scene: Scene) -> dict:
     then takes stress the glued layer should: measured, glued force 7-14 tau on Delta_x = 60 beds, grains lost through
     the floor in sheet flow)."""
     dmax = scene.grains.d_max
+    if scene.domain.glued_layer == "row":  # the row is glued from the start, nothing is cut
+        return {"cut": None, "shift": 0.0, "glue": 0.5 * dmax}
     return {"cut": CUT_DEPTH, "shift": CUT_DEPTH - 0.5 * dmax, "glue": (0.5 + GLUED_LAYERS) * dmax}
 
 

@@ -35,6 +35,7 @@ R_EFF = 0.25  # effective radius r_i r_j / (r_i + r_j) of two mean grains, the r
 # sweep, s = 2e5: bound 1.45 d, contact dumps 0.77 d): the fastest grains fly high and hit the bed at a slant.
 # The advice brings the bound to SAFE_OVERLAP.
 SOFT_OVERLAP, SAFE_OVERLAP = 1.0, 0.5
+GLUED_LAYER_KINDS = ("random", "row")  # domain.glued_layer: a slice of the random packing, or a regular row on the floor
 PACKING = 0.55  # volume fraction of the settled bed, used only to turn bed_depth into a grain count
 
 
@@ -106,6 +107,9 @@ class Domain:
     Lx: float = 100.0  # Delta_x, periodic
     Ly: float = 1.0  # Delta_y, periodic (quasi2d: must be 1)
     bed_depth: float = 10.0  # settled bed thickness in grain diameters (sets the number of grains)
+    # "random": the glued layer is the bottom slice of the settled random packing; "row": a regular row of grains on
+    # the floor that the bed settles on (it orders the bed above it: for studies of the bed's effect)
+    glued_layer: str = "random"
 
 
 @dataclass
@@ -318,7 +322,10 @@ class Scene:
         """Keys that determine the prepared bed (every run sharing them reuses it)."""
         from aeolian.decks import BED_VERSION
 
-        return {"domain": dataclasses.asdict(self.domain), "grains": dataclasses.asdict(self.grains),
+        domain = dataclasses.asdict(self.domain)
+        if domain["glued_layer"] == "random":  # the default recipe keeps the hash of the beds made before the key
+            del domain["glued_layer"]
+        return {"domain": domain, "grains": dataclasses.asdict(self.grains),
                 "contact": dataclasses.asdict(self.contact), "dt": self.dt, "seed": self.seed,
                 "top": self.wind.top, "recipe": BED_VERSION}
 
@@ -351,6 +358,8 @@ class Scene:
             raise _err("domain.kind", dom.kind, "use 'quasi2d' (Delta_y = 1) or '3d'")
         for k in ("Lx", "Ly", "bed_depth"):
             _positive(f"domain.{k}", getattr(dom, k))
+        if dom.glued_layer not in GLUED_LAYER_KINDS:
+            raise _err("domain.glued_layer", dom.glued_layer, f"use one of {list(GLUED_LAYER_KINDS)} (docs/dem.md, \"Beds\")")
         if dom.kind == "quasi2d" and dom.Ly != 1:
             raise _err("domain.Ly", dom.Ly, "a quasi2d domain has Delta_y = 1; use domain.kind: 3d for a wider box")
         if dom.kind == "3d" and dom.Ly < 2 * g.d_max:

@@ -2,6 +2,7 @@
 contact coefficients, the lattice starts without overlaps, the hand deck and the CLI (no engine); a prepared bed is at
 rest (each engine, one small bed)."""
 
+import json
 import re
 import numpy as np
 import pytest
@@ -71,6 +72,45 @@ def test_initial_cloud_is_random_mobile_and_without_overlaps():
     assert re.search(r"^delete_atoms\s+region floorlayers$", deck, re.M)
     assert re.search(rf"^region\s+glue block INF INF INF INF INF {cut['glue']:g} units box$", deck, re.M)
     assert re.search(r"^set\s+region glue type 2$", deck, re.M)
+
+
+def test_a_glued_row_is_a_regular_row_under_the_cloud():
+    """domain.glued_layer = row: a regular row of glued grains on the floor whose gaps no grain passes, the cloud above
+    it without overlaps, and a deck that cuts nothing; the default bed's hash does not carry the key."""
+    sc = resolve("smoke").with_overrides(["domain.glued_layer=row"])
+    a = decks.lattice_atoms(sc)
+    row, cloud = a[a[:, 1] == 2], a[a[:, 1] == 1]
+    assert len(a) == decks.settled_grains(sc) == sc.n_grains
+    np.testing.assert_allclose(row[:, 6], row[:, 2] / 2)  # resting on the floor
+    x = np.sort(row[:, 4])
+    spacing = np.diff(np.r_[x, x[0] + sc.domain.Lx])
+    np.testing.assert_allclose(spacing, sc.domain.Lx / len(row))
+    assert spacing.max() < sc.grains.d_max + sc.grains.d_min / 2  # the widest gap is narrower than any grain
+    pos, rad = a[:, 4:7], a[:, 2] / 2
+    d = pos[:, None, :] - pos[None, :, :]
+    d[..., 0] -= sc.domain.Lx * np.round(d[..., 0] / sc.domain.Lx)
+    dist = np.linalg.norm(d, axis=-1) + np.eye(len(a)) * 1e9
+    assert np.all(dist >= rad[:, None] + rad[None, :] - 1e-9)
+    assert cloud[:, 6].min() > row[:, 6].max()
+    deck = decks.render_bed(sc, "lammps", "lattice.data", "bed.data")
+    assert "delete_atoms" not in deck and "set             region glue" not in deck
+    assert "glued_layer" not in resolve("smoke").bed_keys()["domain"]
+    assert sc.bed_hash() != resolve("smoke").bed_hash()
+    with pytest.raises(ValueError, match=r"domain.glued_layer.*'lattice'.*random.*row"):
+        resolve("smoke").with_overrides(["domain.glued_layer=lattice"])
+
+
+@pytest.mark.engine("lammps")
+def test_a_bed_settled_on_a_glued_row_is_layered(tmp_path):
+    """The contrast the random glued layer removes: the same cloud settled on a regular glued row orders into layers
+    (layering number above 4 times that of random heights), where the random recipe's beds stay below 4 times
+    (tests/test_dem_coupled.py, test_settled_beds_are_random)."""
+    from aeolian.dem.bed import prepare_bed
+
+    bed = prepare_bed(resolve("smoke").with_overrides(["domain.glued_layer=row"]), "lammps", tmp_path)
+    meta = json.loads((bed / "bed.json").read_text())
+    assert meta["layering"] > 4 * meta["layering_random"], meta
+    assert meta["n_glued"] == int(resolve("smoke").domain.Lx // resolve("smoke").grains.d_max)
 
 
 def test_layer_order_parameter():
