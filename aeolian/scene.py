@@ -359,7 +359,8 @@ class Scene:
         for k in ("Lx", "Ly", "bed_depth"):
             _positive(f"domain.{k}", getattr(dom, k))
         if dom.glued_layer not in GLUED_LAYER_KINDS:
-            raise _err("domain.glued_layer", dom.glued_layer, f"use one of {list(GLUED_LAYER_KINDS)} (docs/dem.md, \"Decks\": bed preparation)")
+            raise _err("domain.glued_layer", dom.glued_layer,
+                       f"use one of {list(GLUED_LAYER_KINDS)} (docs/dem.md, \"Decks\": bed preparation)")
         if dom.kind == "quasi2d" and dom.Ly != 1:
             raise _err("domain.Ly", dom.Ly, "a quasi2d domain has Delta_y = 1; use domain.kind: 3d for a wider box")
         if dom.kind == "3d" and dom.Ly < 2 * g.d_max:
