@@ -35,7 +35,7 @@ R_EFF = 0.25  # effective radius r_i r_j / (r_i + r_j) of two mean grains, the r
 # sweep, s = 2e5: bound 1.45 d, contact dumps 0.77 d): the fastest grains fly high and hit the bed at a slant.
 # The advice brings the bound to SAFE_OVERLAP.
 SOFT_OVERLAP, SAFE_OVERLAP = 1.0, 0.5
-GLUED_LAYER_KINDS = ("random", "row")  # domain.glued_layer: a slice of the random packing, or a regular row on the floor
+GLUED_LAYER_KINDS = ("random", "row")  # domain.glued_layer: a slice of the random packing, or a regular row
 PACKING = 0.55  # volume fraction of the settled bed, used only to turn bed_depth into a grain count
 
 
