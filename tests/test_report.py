@@ -1,6 +1,6 @@
-"""The report's Fig. 1 rows (workflow/scripts/report.py): a real Eq. M1a fit of runs generated from Eq. M1a is
-reported as it is, and a fit whose tau_t runs to its bound says it is not constrained, with how many of its runs have
-a steady Q."""
+"""The report's tables (workflow/scripts/report.py): a real Eq. M1a fit of runs generated from Eq. M1a is reported as
+it is, a fit whose tau_t runs to its bound says it is not constrained, with how many of its runs have a steady Q, and
+the laboratory table gives each run's Q status."""
 
 from __future__ import annotations
 
@@ -40,3 +40,13 @@ def test_a_fit_at_its_bound_says_it_is_not_constrained():
     assert fits["status"].iloc[0] != "ok", fits
     for row in report.fit_rows(fits, r):
         assert "not constrained" in row and "4 runs, 4 with a steady Q" in row
+
+
+def test_the_laboratory_table_carries_each_run_s_q_status(tmp_path):
+    lab = tmp_path / "lab.csv"  # Creyssels-like points spanning the runs' tau
+    lab.write_text("source,s,tau,Q_nat\n" + "".join(f"creyssels2009,2022,{t},{20 * t}\n" for t in (0.01, 0.1)))
+    r = runs(lambda t: 20.0 * t, status="not steady").assign(domain="quasi2d")
+    rows = report.lab_rows(r, lab)
+    assert "Q status" in rows[0]
+    body = [x for x in rows[2:] if x]
+    assert len(body) == len(r) and "not steady" in body[0] and all("| ok |" in x for x in body[1:])

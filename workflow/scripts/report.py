@@ -149,18 +149,19 @@ def phase_line_numbers(csv: Path) -> list[str]:
 
 def lab_rows(runs: pd.DataFrame, lab_csv: Path) -> list[str]:
     """The DEM runs at s ~ 2000 (quartz in air) against Creyssels et al. 2009 at the same tau (their Q interpolated
-    in log-log), one row per run in their tau range."""
+    in log-log), one row per run in their tau range, with the status of the run's Q (a Q that is not steady is not
+    the run's transport rate yet)."""
     from analysis.lab import creyssels_at, read_lab
 
     near = runs[(runs["s"] > 1500) & (runs["s"] < 2500)].copy()
     near["lab"] = creyssels_at(read_lab(lab_csv), near["tau"].to_numpy(float))
     near = near[np.isfinite(near["lab"])].sort_values(["closure", "drag", "tau"])
-    lines = ["| run (closure, drag law, engine, domain) | tau | Q (DEM) | Q (Creyssels 2009) | DEM / lab |",
-             "|---|---|---|---|---|"]
+    lines = ["| run (closure, drag law, engine, domain) | tau | Q (DEM) | Q status | Q (Creyssels 2009) | DEM / lab |",
+             "|---|---|---|---|---|---|"]
     for r in near.itertuples():
         err = getattr(r, "Q_err", float("nan"))
         lines.append(f"| {r.closure}, {r.drag}, {r.engine}, {getattr(r, 'domain', '')} | {r.tau:g} | {fmt(r.Q, err)} "
-                     f"| {r.lab:.3g} | {fmt(r.Q / r.lab, err / r.lab)} |")
+                     f"| {getattr(r, 'Q_status', '?')} | {r.lab:.3g} | {fmt(r.Q / r.lab, err / r.lab)} |")
     return lines + [""] if len(near) else []
 
 
