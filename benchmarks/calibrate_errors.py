@@ -37,7 +37,6 @@ import numpy as np
 from aeolian.dem.runner import run
 from aeolian.scene import resolve
 from analysis.run import summarize_run
-from record import commit  # benchmarks/record.py: this script's folder is on sys.path
 
 SEEDS = (10007, 10009, 10037, 10039, 10061, 10067, 10069, 10079, 10091, 10093, 10099, 10103, 10111, 10133, 10139,
          10141)  # primes above 10000
@@ -148,6 +147,8 @@ def main(argv=None) -> int:
     root.mkdir(parents=True, exist_ok=True)
     t0, load0 = time.monotonic(), os.getloadavg()[0]
     # the commit the runs start from (the code each engine child imports), not the one at their end
+    from record import commit  # benchmarks/record.py (the script's folder is on sys.path; tests import the tables)
+
     code = commit()
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks, args.engine), SEEDS[:args.seeds]))

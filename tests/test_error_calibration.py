@@ -31,3 +31,23 @@ def test_quoted_errors_explain_the_seed_scatter(runs, key):
     row = next(r for r in table(runs) if r["observable"] == key)
     factor = row["error_factor"]  # 1 / sqrt(chi2/dof); > 1: the quoted errors are too large by this factor
     assert BAND[0] <= factor <= BAND[1], f"{key}: quoted errors off by a factor {factor:.2f}"
+
+
+VALIDATION = RECORD.parent
+
+
+@pytest.mark.parametrize("other,keys", [
+    ("calibrate_errors_liggghts.json", OBSERVABLES),  # the other engine: every observable
+    ("calibrate_errors_glued_row.json", ("Q", "phi0", "taug0", "lambda")),  # a glued row: the surface moves, not these
+])
+def test_another_engine_or_floor_gives_the_same_transport(other, keys):
+    """LIGGGHTS against LAMMPS, and beds on a regular glued row against the random glued layer (docs/validation.md,
+    "LAMMPS against LIGGGHTS, long runs" and "The bed"): each ensemble's mean within 3 combined standard errors (seed
+    scatter / sqrt(runs)) of the LAMMPS random-bed ensemble's, from the committed runs."""
+    from benchmarks.calibrate_errors import compare
+
+    a, b = (json.loads((VALIDATION / f).read_text()) for f in ("calibrate_errors.json", other))
+    assert len(b["runs"]) >= 8 and b.get("runs_commit")
+    for row in compare(a, b):
+        if row["observable"] in keys:
+            assert abs(row["pull"]) < 3.0, row
