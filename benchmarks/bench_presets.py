@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from bench_accuracy import verdict
-from calibrate_errors import OBSERVABLES, SEEDS, one
+from calibrate_errors import OBSERVABLES, SEEDS, compare, one
 from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
 T_C_REF = 0.02
@@ -127,15 +127,14 @@ def main() -> None:
     for a, b in PAIRS.items():
         if a not in runs or b not in runs:
             continue
-        other = {r["seed"]: r for r in runs[b]}
-        both = [(r, other[r["seed"]]) for r in runs[a] if r["seed"] in other]
+        rows = compare({"runs": runs[b]}, {"runs": runs[a]})  # its B - A is a - b, paired by seed
         cells = []
-        for k in OBSERVABLES:
-            d = np.array([x[k] - y[k] for x, y in both])
-            scale = 1.0 if k in ABSOLUTE else float(np.mean([y[k] for _, y in both]))
-            m, e = d.mean() / scale, d.std(ddof=1) / np.sqrt(d.size) / scale
-            cells.append(f"{m:+.3f} ± {e:.3f}" if k in ABSOLUTE else f"{m:+.1%} ± {e:.1%}")
-        paired.add(f"{a} - {b}", len(both), *cells)
+        for r in rows:
+            absolute = r["observable"] in ABSOLUTE
+            scale = 1.0 if absolute else r["paired_A"]
+            m, e = r["paired_mean"] / scale, r["paired_err"] / scale
+            cells.append(f"{m:+.3f} ± {e:.3f}" if absolute else f"{m:+.1%} ± {e:.1%}")
+        paired.add(f"{a} - {b}", rows[0]["paired"], *cells)
     rec.values(ensembles=values, tol_q=TOL_Q, duration=600.0, runs=runs, runs_note=args.runs_note)
     rec.save()
 

@@ -85,7 +85,7 @@ def table(rows: list[dict]) -> list[dict]:
 def compare(a: dict, b: dict) -> list[dict]:
     """Per observable, the mean of each ensemble with its standard error (seed scatter / sqrt(runs)), B - A and
     that difference in combined standard errors; paired by seed where both hold it (same bed and launch), the mean
-    paired difference and its standard error too."""
+    paired difference, its standard error and A's mean over the paired seeds (``paired_A``, to scale it by) too."""
     out = []
     for k in OBSERVABLES:
         va = {r["seed"]: r[k] for r in a["runs"] if np.isfinite(r[k])}
@@ -97,6 +97,7 @@ def compare(a: dict, b: dict) -> list[dict]:
         out.append({"observable": k, "A": ma, "A_err": ea, "n_A": int(xa.size), "B": mb, "B_err": eb,
                     "n_B": int(xb.size), "B_minus_A": mb - ma, "pull": (mb - ma) / np.hypot(ea, eb),
                     "paired": int(d.size), "paired_mean": float(d.mean()) if d.size else np.nan,
+                    "paired_A": float(np.mean([va[s] for s in va if s in vb])) if d.size else np.nan,
                     "paired_err": float(d.std(ddof=1) / np.sqrt(d.size)) if d.size > 1 else np.nan})
     return out
 
@@ -151,7 +152,8 @@ def main(argv=None) -> int:
 
     code = commit()
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks, args.engine), SEEDS[:args.seeds]))
+        rows = list(pool.map(lambda s: one(root, s, args.set, args.reanalyse, args.ranks, args.engine),
+                             SEEDS[:args.seeds]))
     tab = table(rows)
     command, wall = " ".join(["python", *sys.argv]), round(time.monotonic() - t0)
     path = root / "calibrate_errors.json"
@@ -164,8 +166,7 @@ def main(argv=None) -> int:
     else:
         runs = {"runs_commit": code, "runs_command": command, "runs_wall_seconds": wall}
     meta = {"analysis_commit": code, "command": command, "wall_seconds": wall, **runs, "engine": args.engine,
-            "ranks": args.ranks,
-            "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
+            "ranks": args.ranks, "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
             "runs": rows, "table": tab}
     path.write_text(json.dumps(meta, indent=1))
     print_table(tab)

@@ -44,8 +44,9 @@ def paper(key: str) -> str:
     return f"{r.value:g} ({r.where})"
 
 
-def row(quantity, value, err, reference, source) -> str:
-    return f"| {quantity} | {fmt(value, err)} | {reference} | {source} |"
+def row(quantity, value, err, reference, source, note: str = "") -> str:
+    """One number-table row; `note` follows the value (e.g. a fit's status)."""
+    return f"| {quantity} | {fmt(value, err)}{note} | {reference} | {source} |"
 
 
 def table(rows: list[str]) -> list[str]:
@@ -114,9 +115,9 @@ def fit_rows(fits: pd.DataFrame, runs: pd.DataFrame) -> list[str]:
         ratio, err = g["V"] / g["s"] ** (1 / 3), g.get("V_err", np.nan) / g["s"] ** (1 / 3)
         status = str(g.get("status", OK))
         note = "" if status == OK else f" ({status})"  # a fit at a bound is no measurement: it says so
-        out.append(f"| V/s^(1/3), {label} | {fmt(ratio, err)}{note} | {paper('V_over_s13')} | fit_transport.csv |")
-        out.append(f"| tau_t, {label} | {fmt(g['tau_t'], g.get('tau_t_err'))}{note} | fitted (Eq. M1a) | "
-                   "fit_transport.csv |")
+        out.append(row(f"V/s^(1/3), {label}", ratio, err, paper("V_over_s13"), "fit_transport.csv", note))
+        out.append(row(f"tau_t, {label}", g["tau_t"], g.get("tau_t_err"), "fitted (Eq. M1a)", "fit_transport.csv",
+                       note))
     return out
 
 
