@@ -116,14 +116,12 @@ def lattice_atoms(scene: Scene) -> np.ndarray:
     n_total = settled_grains(scene)
     diam = rng.uniform(g.d_min, g.d_max, n_total) if g.d_max > g.d_min else np.full(n_total, g.d_min)
     a = LOOSE_SPACING * g.d_max
-    nx, ny = _grid(scene, a)
-    ax, ay = dom.Lx / nx, (scene.box_Ly if planar else dom.Ly) / ny
+    nx, ny, ax, ay = _grid(scene, a)
     jitter = 0.5 * (min(ax, a) - g.d_max)  # at most half the smallest gap: no overlap
     rows = []
     z0 = 0.5 * g.d_max + 0.05
     if dom.glued_layer == "row":  # a regular row of glued grains on the floor, the cloud a jitter clear above it
-        nxg, nyg = _grid(scene, ROW_SPACING * g.d_max)
-        axg, ayg = dom.Lx / nxg, (scene.box_Ly if planar else dom.Ly) / nyg
+        nxg, nyg, axg, ayg = _grid(scene, ROW_SPACING * g.d_max)
         for k in range(nxg * nyg):
             iy, ix = divmod(k, nxg)
             y = scene.box_Ly / 2.0 if planar else (iy + 0.5) * ayg
@@ -146,11 +144,13 @@ def lattice_atoms(scene: Scene) -> np.ndarray:
     return np.array(rows, dtype=float)
 
 
-def _grid(scene: Scene, spacing: float) -> tuple[int, int]:
-    """Columns along x and y of a layer of `spacing` in the scene's box (one along y in quasi-2D)."""
-    nx = max(1, int(scene.domain.Lx // spacing))
-    ny = 1 if scene.domain.kind == "quasi2d" else max(1, int(scene.domain.Ly // spacing))
-    return nx, ny
+def _grid(scene: Scene, spacing: float) -> tuple[int, int, float, float]:
+    """Columns along x and y of a layer of at least `spacing` in the scene's box (one along y in quasi-2D), and
+    their spacings, which fill the periodic box."""
+    dom = scene.domain
+    nx = max(1, int(dom.Lx // spacing))
+    ny = 1 if dom.kind == "quasi2d" else max(1, int(dom.Ly // spacing))
+    return nx, ny, dom.Lx / nx, (scene.box_Ly if dom.kind == "quasi2d" else dom.Ly) / ny
 
 
 # The flat floor orders the grains that settle on it into rows for ~3 d; the bed deck settles CUT_DEPTH more, cuts

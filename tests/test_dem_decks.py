@@ -53,18 +53,23 @@ def test_both_engines_get_the_same_contact_law():
     assert re.search(r"^fix\s+top mobile wall/gran .* primitive type 3 zplane", lig, re.M)
 
 
-def test_initial_cloud_is_random_mobile_and_without_overlaps():
-    """The bed's grains start as a loose random cloud, all mobile, without overlaps (periodic in x) and above the
-    floor; the bed deck cuts the floor-ordered layers, lowers the rest and glues its bottom slice."""
-    sc = resolve("smoke")
-    a = decks.lattice_atoms(sc)
-    assert np.all(a[:, 1] == 1)
+def assert_above_the_floor_without_overlaps(sc, a):
+    """No grain of the initial rows `a` (lattice_atoms) below the floor or overlapping another (periodic in x)."""
     pos, rad = a[:, 4:7], a[:, 2] / 2
     assert np.all(pos[:, 2] >= rad - 1e-12)
     d = pos[:, None, :] - pos[None, :, :]
     d[..., 0] -= sc.domain.Lx * np.round(d[..., 0] / sc.domain.Lx)
     dist = np.linalg.norm(d, axis=-1) + np.eye(len(a)) * 1e9
     assert np.all(dist >= rad[:, None] + rad[None, :] - 1e-9)
+
+
+def test_initial_cloud_is_random_mobile_and_without_overlaps():
+    """The bed's grains start as a loose random cloud, all mobile, without overlaps (periodic in x) and above the
+    floor; the bed deck cuts the floor-ordered layers, lowers the rest and glues its bottom slice."""
+    sc = resolve("smoke")
+    a = decks.lattice_atoms(sc)
+    assert np.all(a[:, 1] == 1)
+    assert_above_the_floor_without_overlaps(sc, a)
     deck = decks.render_bed(sc, "lammps", "lattice.data", "bed.data")
     cut = decks.bed_cut(sc)
     assert len(a) == decks.settled_grains(sc) > sc.n_grains  # the layers the deck cuts away settle too
@@ -86,14 +91,10 @@ def test_a_glued_row_is_a_regular_row_under_the_cloud():
     spacing = np.diff(np.r_[x, x[0] + sc.domain.Lx])
     np.testing.assert_allclose(spacing, sc.domain.Lx / len(row))
     assert spacing.max() < sc.grains.d_max + sc.grains.d_min / 2  # the widest gap is narrower than any grain
-    pos, rad = a[:, 4:7], a[:, 2] / 2
-    d = pos[:, None, :] - pos[None, :, :]
-    d[..., 0] -= sc.domain.Lx * np.round(d[..., 0] / sc.domain.Lx)
-    dist = np.linalg.norm(d, axis=-1) + np.eye(len(a)) * 1e9
-    assert np.all(dist >= rad[:, None] + rad[None, :] - 1e-9)
+    assert_above_the_floor_without_overlaps(sc, a)
     assert cloud[:, 6].min() > row[:, 6].max()
     deck = decks.render_bed(sc, "lammps", "lattice.data", "bed.data")
-    assert "delete_atoms" not in deck and "set             region glue" not in deck
+    assert not re.search(r"^delete_atoms", deck, re.M) and not re.search(r"^set\s+region glue", deck, re.M)
     assert "glued_layer" not in resolve("smoke").bed_keys()["domain"]
     assert sc.bed_hash() != resolve("smoke").bed_hash()
     with pytest.raises(ValueError, match=r"domain.glued_layer.*'lattice'.*random.*row"):
