@@ -256,13 +256,14 @@ def _fit_rheology(args) -> int:
 
 def _fit_transport(args) -> int:
     from .fits import fit_transport
+    from .states import GROUP
     from .run import dumps_json, write_atomic, write_table
 
     runs = pd.read_csv(args.runs)
     if args.group:
         group = tuple(g.strip() for g in args.group.split(","))
     else:
-        group = tuple(c for c in ("s", "v_s", "drag", "closure", "engine") if c in runs.columns)
+        group = tuple(c for c in GROUP if c in runs.columns)
     if "s" not in group:
         raise ValueError(f"{args.runs}: no column s; fit-transport needs s (and v_s) to group runs")
     fits, collapse = fit_transport(runs, group)

@@ -123,7 +123,9 @@ def fit_rows(fits: pd.DataFrame, runs: pd.DataFrame) -> list[str]:
 
 def _steady_runs(runs: pd.DataFrame, fit: pd.Series) -> int:
     """How many of the runs of one Eq. M1a fit (its s, v_s, drag law, closure, engine) have a steady Q (status ok)."""
-    keys = [k for k in ("s", "v_s", "drag", "closure", "engine") if k in runs and k in fit]
+    from analysis.states import GROUP
+
+    keys = [k for k in GROUP if k in runs and k in fit]
     mine = runs[np.logical_and.reduce([runs[k] == fit[k] for k in keys])] if keys else runs.iloc[:0]
     return int((mine.get("Q_status", pd.Series(dtype=str)) == OK).sum())
 
