@@ -22,8 +22,7 @@ dem:
     contact.t_c: 0.03
   overrides:
     - {s_min: 2000, s_max: 2000, tau_min: 0.08, set: {contact.t_c: 0.02}}
-    # s = 1e4-1e5: at s = 2e4 (scaling config, Delta_x = 100, 900-1800 time units) hops reach 2000-2300 d at
-    # tau = 0.03-0.04, and a top at 1000 lowered Q by 30% against tops at 2000 and 4000, which agree
+    # s = 1e4-1e5: a top out of reach of the long high hops of s = 2e4, below which Q depends on the top
     # (docs/validation.md, "V at s = 200 and 2e4")
     - {s_min: 1.0e+4, set: {wind.top: 4000.0, contact.t_c: 0.015}}
     # s >= 1e5: the quick config's s = 2e5, v_s = 300 runs reach a 6000 d top and ~540 sqrt(g d) in 300 time units;

@@ -26,8 +26,8 @@ dem:
     # s = 2000, tau >= 0.06: the fastest grains reach ~110 sqrt(g d); t_c = 0.025 keeps them under the bound
     - {s_min: 2000, s_max: 2000, tau_min: 0.06, set: {contact.t_c: 0.025}}
     # s >= 1e4: grains respond slowly to the wind (drag time ~ v_s): a faster launch keeps the launched grains
-    # saltating; hops reach higher, grains ~150 sqrt(g d) (t_c = 0.02). Top 2000: at s = 2e4 a top of 1000 lowers Q
-    # by 30% against tops of 2000 and 4000 (docs/validation.md, "V at s = 200 and 2e4")
+    # saltating; hops reach higher, grains ~150 sqrt(g d) (t_c = 0.02); a lower top than 2000 lowers Q at s = 2e4
+    # (docs/validation.md, "V at s = 200 and 2e4")
     - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, time.duration: 150.0, wind.top: 2000.0, contact.t_c: 0.02}}
     # s >= 1e5: hops beyond 6000 d (top 10000; a higher top lets grains rise into a faster wind, so the fastest
     # grains grow with it), grains ~250 sqrt(g d) (t_c = 0.01), the build-up from rest is slow (300 time units), and

@@ -1,13 +1,13 @@
 # scaling: steady transport rates at s = 200 and 2e4 for the Eq. M1a fits of Fig. 1 (V/s^(1/3) against 1.6, Eq. M1b),
 # which the quick config's runs (120-150 time units) are too short to give. The quick config's scenes on
 # Delta_x = 100 (~1,050 grains), 600 time units, extended to 900 while Q is not steady; at s = 2e4 (faster launch,
-# top 2000, t_c = 0.015), whose Q(t) has autocorrelation times of 20-40 time units and transients of
-# 130-270, 1200 extended to 1800 (a steady mean needs a window of 20 autocorrelation times). One s = 2000 run is
-# there because every config names a Fig. 3c run with contact dumps (dem.creep; here 6 frames); its fit is the
-# reference set's. Only the fits are asked for:
+# top 2000, t_c = 0.015), whose Q(t) is slow (long autocorrelation times and transients), 1200 extended to 1800
+# (a steady mean needs a window of 20 autocorrelation times). One s = 2000 run is there because every config
+# names a Fig. 3c run with contact dumps (dem.creep; here 6 frames); its fit is the reference set's. Only the fits
+# are asked for:
 #   .venv/bin/snakemake --profile workflow/profiles/default --configfile workflow/config/scaling.yaml --cores 2 \
 #       results/scaling/dem/fit_transport.csv
-# (31 min on 2 cores beside other runs: docs/validation.md, "V at s = 200 and 2e4").
+# (times and results: docs/validation.md, "V at s = 200 and 2e4").
 name: scaling
 results: results/scaling
 model:
@@ -22,8 +22,7 @@ dem:
     outputs.restart_every: 100.0
     contact.t_c: 0.03
   overrides:
-    # s = 2e4: runs of 900 time units at the quick config's top 1000 and t_c = 0.02 touched the top (22-49
-    # grain-calls in 3 of 4 runs) and reached a head-on overlap of 1.06-1.08 d (soft); longer runs reach further
+    # s = 2e4: long runs touch a top of 1000 and are soft at t_c = 0.02 (docs/validation.md, same section)
     - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, wind.top: 2000.0, contact.t_c: 0.015, time.duration: 1200.0,
                             time.max_duration: 1800.0}}
   creep:
