@@ -3,7 +3,6 @@ mu(Delta, I)). Natural units throughout (d = 1, rho_p = 1, buoyancy-reduced g = 
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys

@@ -14,7 +14,7 @@ from aeolian import paper
 
 from .bed import (COARSE, SKIN_WINDOW, bed_level, bed_surface, bed_surface_region, skin_depth, surface_stress,
                   value_at, with_bed_frame)
-from .bootstrap import N_BOOT, TimeBlocks, block_bootstrap, moving_block_weights
+from .bootstrap import N_BOOT, TimeBlocks, moving_block_weights
 
 #: the tail of the steady window whose mean transport rate tells whether transport died out
 TAIL_FRACTION = 0.2

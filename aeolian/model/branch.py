@@ -68,7 +68,6 @@ def kinematics(w, v_s, no_ejecta_speed=np.nan):
     vdz_r = paper.impact_vz(vuz_r, v_s)  # Eq. S12a
     vd_r = (v_e - paper.REBOUND_B * vdz_r) / paper.REBOUND_A  # Eq. S20 with R = 1
     vdx_r = np.sqrt(np.clip(vd_r**2 - vdz_r**2, 0.0, None))
-    c_s = paper.drag_factor(w, vdz_s, v_s)
     c_r = paper.drag_factor(vuz_r, vdz_r, v_s)
     k = dict(
         w=w, v_down_s=sal["v_down"], v_down_s_x=sal["v_down_x"], v_down_s_z=vdz_s, v_up_s=sal["v_up"],

@@ -181,7 +181,7 @@ def solve_fluxes(k, s, v_s, tau, splash="static", taug0="model", tau_excess=0.0,
     shape = np.broadcast_shapes(np.shape(k["w"]), np.shape(tau), np.shape(s))
     bc = lambda a: np.broadcast_to(np.asarray(a, dtype=float), shape).copy()  # noqa: E731
     kk = {key: np.broadcast_to(val, shape) for key, val in k.items()}
-    tau_b, ustar_b, s_b = bc(tau), bc(u_star), bc(s)
+    tau_b, ustar_b = bc(tau), bc(u_star)
     # undisturbed-wind check: phi_s >= 0 needs u_log(z*_s) >= u_req (u_x decreases with every eps)
     u_log = paper.law_of_the_wall(kk["zb_s"], ustar_b)
     status = np.where(~kk["ejects"], NO_EJECTION, np.where(u_log < kk["u_req_s"], WIND_TOO_WEAK, OK))
