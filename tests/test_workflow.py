@@ -114,6 +114,33 @@ def test_override_bands_select_by_s_and_tau(tmp_path):
     assert sum("domain.bed_depth" in c for c in scenes) == 6  # and the small 3D box's 6 d bed
 
 
+def test_plan_prices_every_run_without_running_one(tmp_path):
+    """The plan of the quick config: one row per sweep row, no DEM job; each run's grains and step are its scene's
+    (a band's t_c and grains show through), its CPU hours the measured cost per step times its steps."""
+    import yaml
+
+    from aeolian.scene import resolve
+
+    proc = snakemake(tmp_path, "results/dem/plan.csv", "--cores", "1", "--configfile", str(CONFIGS / "quick.yaml"))
+    assert proc.returncode == 0, proc.stderr + proc.stdout
+    assert not (tmp_path / "results" / "dem" / "runs").exists() and not (tmp_path / "results" / "dem" / "beds").exists()
+    plan = pd.read_csv(tmp_path / "results" / "dem" / "plan.csv")
+    sweep = pd.read_csv(CONFIGS / "sweeps" / "quick.tsv", sep="\t")
+    assert len(plan) == len(sweep) and plan["run"].is_unique
+    # the s >= 1e5 band's stiffer contacts and thinner bed reach the plan: a smaller step, fewer grains
+    quasi2d = plan[plan["run"].str.endswith("domain~quasi2d")]
+    fast = quasi2d[quasi2d["run"].str.startswith("s~200000_")]
+    slow = quasi2d[quasi2d["run"].str.startswith("s~2000_")]
+    assert fast["dt"].max() < slow["dt"].min() and fast["n_grains"].max() < slow["n_grains"].min()
+    sets = yaml.safe_load((CONFIGS / "quick.yaml").read_text())["dem"]["set"]
+    assert slow["n_grains"].iloc[0] == resolve("quick").with_overrides(sets).n_grains and plan["dumps"].sum() >= 1
+    model = json.loads((ROOT / "benchmarks" / "results" / "mpi_model.json").read_text())
+    per_step = model["a_cpu_s_per_grain_step"] * plan["n_grains"] + model["s_per_step"]
+    np.testing.assert_allclose(plan["cpu_hours"], plan["duration"] / plan["dt"] * per_step / 3600, rtol=1e-4)
+    np.testing.assert_allclose(plan["wall_hours"] * plan["ranks"], plan["cpu_hours"], rtol=1e-4)
+    assert "CPU hours" in (tmp_path / "results" / "logs" / "dem_plan.log").read_text()
+
+
 def test_every_rule_declares_threads_memory_runtime():
     """So that a scheduler (workflow/profiles/slurm) can pack the jobs."""
     import re

@@ -214,11 +214,19 @@ for _rid, _row in zip(RUN_IDS, SWEEP_TABLE.to_dict("records") if DEM else []):
     RUN_INFO[_rid] = {"sets": " ".join(f"--set {k}={v}" for k, v in _sets.items()),
                       "bed": f"{_row['engine']}-{_scene.bed_hash()}", "engine": _row["engine"],
                       "ranks": run_ranks(_row, _scene), "n_grains": _scene.n_grains,
+                      # what the run costs (the dem_plan job), from its step, duration and the cap of its extension
+                      "dt": _scene.dt, "duration": _scene.time.duration, "duration_cap": _scene.duration_cap,
                       # digest of the whole resolved scene: a changed base scene reruns the run (params trigger)
                       "digest": hashlib.sha1(_scene.to_yaml().encode()).hexdigest()[:12]}
 BEDS = sorted({info["bed"] for info in RUN_INFO.values()})
 # the run whose scene keys a bed is made from: the first run on it
 BED_SCENE = {bed: next(rid for rid, info in RUN_INFO.items() if info["bed"] == bed) for bed in BEDS}
+
+
+def plan_rows():
+    """Per run, what the dem_plan job prices: its engine, grains, step, duration, cap, ranks and whether it dumps."""
+    keys = ("engine", "n_grains", "dt", "duration", "duration_cap", "ranks")
+    return [{"run": rid, "dumps": rid in CREEP_IDS, **{k: info[k] for k in keys}} for rid, info in RUN_INFO.items()]
 
 
 def dem_run_ranks(run, threads):

@@ -87,3 +87,27 @@ rule dem_run:
         "> {log} 2>&1 && "
         "aeolian dem run {input.scene} --engine {params.engine} --beds {params.beds} --out {params.rundir} "
         "--no-progress {params.omp} >> {log} 2>&1 || {{ rc=$?; [ $rc -eq 4 ] || [ $rc -eq 5 ]; }}"
+
+
+rule dem_plan:
+    """What the config's DEM runs will cost, before any of them runs: one row per run (engine, grains, step,
+    duration and the cap of its extension, ranks) with its CPU hours at the measured coupled cost per step,
+    a n + s (n grains; a and s of benchmarks/results/mpi_model.json, docs/mpi.md "A model of the scaling"), and its
+    wall hours on its ranks at perfect scaling. A lower bound where the box is tall (s >= 2e5: neighbour rebuilds
+    over a top of 1e4-6e4 d) or the contacts are dumped; the log prints the totals."""
+    output:
+        f"{RESULTS}/dem/plan.csv",
+    log:
+        f"{RESULTS}/logs/dem_plan.log",
+    params:
+        cost=str(BASE / "benchmarks" / "results" / "mpi_model.json"),
+        runs=plan_rows(),
+    localrule: True
+    conda:
+        "../envs/aeolian.yaml"
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/plan.py"
