@@ -504,6 +504,26 @@ def test_scene_caps_the_extension_at_max_duration():
     assert segment_ends(smoke) == [round(120 / smoke.dt)]
 
 
+def test_transport_that_died_out_is_final_and_one_moving_grain_is_not():
+    """at_rest: true only when no grain moved in any measured row of the last span; a row with a moving grain in
+    the span, a series shorter than the span or one without the column keeps the run going; rows of no callback
+    (samples 0) are not measurements."""
+    n = 400  # 200 time units of rows every 0.5
+    moving = np.r_[np.full(100, 30.0), np.zeros(n - 100)]  # the launch dies out at t = 50
+    noise = 1e-6 * ar1(0.5, n, seed=3)  # the creep of a bed at rest: never exactly zero
+    s = series_frame(np.where(moving > 0, 1.0, 0.0) + noise, moving=moving, samples=33)
+    assert rec.at_rest(s, 50.0) and rec.at_rest(s, 149.0)
+    assert not rec.at_rest(s, 151.0)  # the span reaches back into the launch
+    one = s.copy()
+    one.loc[n - 20, "moving"] = 1.0  # a single grain set going 10 time units before the end
+    assert not rec.at_rest(one, 50.0) and rec.at_rest(one, 9.0)
+    assert not rec.at_rest(s.iloc[-20:], 50.0)  # 10 time units of rows cannot show 50 at rest
+    assert not rec.at_rest(s.drop(columns="moving"), 50.0)
+    gap = one.copy()
+    gap.loc[n - 20, "samples"] = 0  # that row measured nothing
+    assert rec.at_rest(gap, 50.0)
+
+
 # ------------------------------------------------------------------------------------------ engine-driven (slow)
 def _checksums(d: Path) -> dict:
     return {str(p.relative_to(d)): hashlib.sha1(p.read_bytes()).hexdigest() for p in sorted(d.rglob("*"))
@@ -587,6 +607,24 @@ def test_one_writer_per_directory_and_a_killed_holder_resumes(tmp_path):
     pd.testing.assert_frame_equal(s.iloc[: len(kept)].reset_index(drop=True), kept)
     assert summary["t_end"] == pytest.approx(last * scene.dt)
     assert summary["Q"]["status"] != rec.OK or summary["duration"]["extensions"] < len(ends) - 1
+
+
+@pytest.mark.engine("lammps")
+@pytest.mark.slow
+def test_a_bed_left_at_rest_is_not_extended(tmp_path):
+    """A bed at rest under a wind below threshold (s = 2000, tau = 0.004; its threshold ~0.01): no grain moves, Q is
+    not steady at t = 6 (12 rows, too few for the rule), and the run stops there instead of going on to its cap."""
+    out = tmp_path / "rest"
+    p = dem("run", "smoke", "--engine", "lammps", "--out", str(out), "--beds", str(tmp_path / "beds"),
+            "--no-progress", "--set", "domain.Lx=30", "--set", "initial.condition=rest", "--set", "fluid.tau=0.004",
+            "--set", "time.duration=6", "--set", "time.max_duration=30")
+    stdout, err = p.communicate(timeout=600)
+    summary = json.loads((out / "summary.json").read_text())
+    assert p.returncode == rec.exit_code(summary), err
+    assert summary["Q"]["status"] != rec.OK and summary["duration"]["extensions"] == 0
+    assert summary["t_end"] == pytest.approx(6.0, abs=0.01)
+    assert "transport has died out" in (out / "engine.log.screen").read_text()  # the engine child's output
+    assert (pd.read_csv(out / "series.csv")["moving"] == 0).all()
 
 
 @pytest.mark.engine("lammps")

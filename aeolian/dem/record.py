@@ -686,6 +686,19 @@ def steady_window(series, t_start: float | None = None, rule: str | None = None)
     return Window(float(t[i0]), float(t[-1]), int(t.size - i0), rule, status)
 
 
+def at_rest(series, span: float) -> bool:
+    """Whether transport has died out: no grain faster than 0.1 u* (series column ``moving``) in any measured row
+    of the last `span` time units. Final: the wind of Eq. M2c is steady, with no fluctuation to lift a grain of a
+    bed at rest, so going on would only add rows of zero (a run at rest is not extended; :mod:`aeolian.dem.runner`)."""
+    series = measured(series)
+    if series is None or len(series) == 0 or "moving" not in series:
+        return False
+    t = series["t"].to_numpy(float)
+    if t[-1] - t[0] < span:
+        return False
+    return bool(np.all(series["moving"].to_numpy(float)[t >= t[-1] - span] == 0.0))
+
+
 def estimate(t, x) -> dict:
     """Mean of a series over its rows (t, x), with its error and status.
 

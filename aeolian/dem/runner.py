@@ -7,7 +7,8 @@ into it stops at once (exit 6) with a message naming the holder.
 
 A run goes to ``time.duration``; if Q's status is not ok there (not steady, or too few samples: the record's rule)
 and ``time.max_duration`` allows, it goes on in steps of :data:`EXTEND_FRACTION` of the duration until it is ok or
-reaches the cap. A killed run
+reaches the cap; a run whose transport has died out (no grain moving over the last such step,
+:func:`aeolian.dem.record.at_rest`) is not extended. A killed run
 started again with the same arguments resumes from its last restart (also within an extension: the segment ends are
 a function of the step). A blow-up (lost atoms, NaN, runaway grain speeds) stops the run with
 :class:`~aeolian.coupling.BlowUp`, writes FAILED and no summary.
@@ -336,10 +337,16 @@ def _transport(engine, scene_dict: dict, out: str, bed_data: str, engine_command
                     _save_state(engine.step(), coupler, sampler, rdir, comm if par else None)
             if k == len(ends) - 1:
                 break
-            window = rec.steady_window(record.read_series(partial=True)) if root else None
+            window, rest, span = None, None, EXTEND_FRACTION * scene.time.duration
+            if root:
+                so_far = record.read_series(partial=True)
+                window, rest = rec.steady_window(so_far), rec.at_rest(so_far, span)
+                if rest and window.status != rec.OK:
+                    print(f"aeolian: Q(t) at t = {engine.step() * dt:g}: no grain has moved since t = "
+                          f"{engine.step() * dt - span:g}: transport has died out; the run is not extended", flush=True)
             if par:
-                window = comm.bcast(window, root=0)
-            if window.status == rec.OK:
+                window, rest = comm.bcast((window, rest), root=0)
+            if window.status == rec.OK or rest:
                 break
             k += 1
             if root:
