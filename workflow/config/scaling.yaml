@@ -2,7 +2,8 @@
 # which the quick config's runs (120-150 time units) are too short to give. The quick config's scenes on
 # Delta_x = 100 (~1,050 grains), 600 time units, extended to 900 while Q is not steady; at s = 2e4 (faster launch,
 # top 2000, t_c = 0.015), whose Q(t) is slow (long autocorrelation times and transients), 1200 extended to 1800
-# (a steady mean needs a window of 20 autocorrelation times). One s = 2000 run is there because every config
+# (a steady mean needs a window of 20 autocorrelation times); its runs at tau = 0.006-0.01 lose their transport
+# (benchmarks/scaling_threshold.py; the fit counts lasting transport only). One s = 2000 run is there because every config
 # names a Fig. 3c run with contact dumps (dem.creep; here 6 frames); its fit is the reference set's. Only the fits
 # are asked for:
 #   .venv/bin/snakemake --profile workflow/profiles/default --configfile workflow/config/scaling.yaml --cores 2 \
