@@ -60,8 +60,11 @@ def one(root: Path, seed: int, extra: list[str], analyse_only: bool = False, ran
     elif not (out / "DONE").exists():
         raise SystemExit(f"--reanalyse: {out} is not a finished run; run the seeds first (drop --reanalyse)")
     summary, _ = summarize_run(out)
+    q = summary["Q"]
+    # the window and the autocorrelation time Q's error rests on: a run whose tau_int comes out short by chance
+    # gets a small error and the status ok (docs/validation.md, "LAMMPS against LIGGGHTS, long runs")
     return {"seed": seed, **{f"{k}{s}": x for k in OBSERVABLES for s, x in zip(("", "_err"), value(summary, k))},
-            "Q_status": summary["Q"]["status"]}
+            "Q_status": q["status"], "Q_tau_int": q.get("tau_int"), "Q_window": q["t_end"] - q["t_start"]}
 
 
 def table(rows: list[dict]) -> list[dict]:
@@ -79,6 +82,21 @@ def table(rows: list[dict]) -> list[dict]:
                     "scatter": scatter, "quoted_rms": quoted, "quoted_over_scatter": quoted / scatter
                     if scatter > 0 else float("nan"), "chi2_dof": chi2,
                     "error_factor": 1.0 / np.sqrt(chi2) if chi2 > 0 else float("nan")})
+    return out
+
+
+def by_status(rows: list[dict]) -> list[dict]:
+    """Q's row of the table for the runs whose Q status is ok and for the others, with their mean tau_int and window:
+    whether the runs that pass the record's window rule (>= 20 tau_int) carry true errors."""
+    out = []
+    for name, keep in (("ok", lambda s: s == "ok"), ("not ok", lambda s: s != "ok")):
+        group = [r for r in rows if keep(r["Q_status"])]
+        if len(group) < 2:
+            continue
+        tau = [r.get("Q_tau_int") for r in group if r.get("Q_tau_int") is not None]
+        win = [r.get("Q_window") for r in group if r.get("Q_window") is not None]
+        out.append({"Q_status": name, **table(group)[0], "tau_int_mean": float(np.mean(tau)) if tau else None,
+                    "window_mean": float(np.mean(win)) if win else None})
     return out
 
 
@@ -140,9 +158,10 @@ def main(argv=None) -> int:
         return 0
     if args.table:
         meta = json.loads(Path(args.table).read_text())
-        meta["table"] = table(meta["runs"])
+        meta["table"], meta["Q_by_status"] = table(meta["runs"]), by_status(meta["runs"])
         Path(args.table).write_text(json.dumps(meta, indent=1))
         print_table(meta["table"])
+        print_table([{**r, "observable": f"Q, status {r['Q_status']}"} for r in meta["Q_by_status"]])
         return 0
     root = Path(args.out)
     root.mkdir(parents=True, exist_ok=True)
@@ -167,9 +186,10 @@ def main(argv=None) -> int:
         runs = {"runs_commit": code, "runs_command": command, "runs_wall_seconds": wall}
     meta = {"analysis_commit": code, "command": command, "wall_seconds": wall, **runs, "engine": args.engine,
             "ranks": args.ranks, "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
-            "runs": rows, "table": tab}
+            "runs": rows, "table": tab, "Q_by_status": by_status(rows)}
     path.write_text(json.dumps(meta, indent=1))
     print_table(tab)
+    print_table([{**r, "observable": f"Q, status {r['Q_status']}"} for r in meta["Q_by_status"]])
     return 0
 
 

@@ -51,3 +51,18 @@ def test_another_engine_or_floor_gives_the_same_transport(other, keys):
     for row in compare(a, b):
         if row["observable"] in keys:
             assert abs(row["pull"]) < 3.0, row
+
+
+def test_liggghts_q_errors_are_true_only_where_the_run_calls_its_window_short():
+    """The measured gap (docs/validation.md, "LAMMPS against LIGGGHTS, long runs"): LIGGGHTS' Q(t) correlates over
+    14-62 time units, so the runs whose tau_int comes out short pass the window rule and quote errors too small
+    (error factor below the band), while the runs the rule calls too short quote true ones. From the committed runs;
+    a more robust error estimate will move the first group into the band, and this test with it."""
+    from benchmarks.calibrate_errors import by_status
+
+    runs = json.loads((VALIDATION / "calibrate_errors_liggghts.json").read_text())["runs"]
+    groups = {g["Q_status"]: g for g in by_status(runs)}
+    assert groups["ok"]["runs"] >= 5 and groups["not ok"]["runs"] >= 5
+    assert groups["ok"]["error_factor"] < BAND[0]
+    assert BAND[0] <= groups["not ok"]["error_factor"] <= BAND[1]
+    assert groups["ok"]["tau_int_mean"] < groups["not ok"]["tau_int_mean"]  # the short estimates
