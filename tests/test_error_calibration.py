@@ -54,7 +54,7 @@ def test_another_engine_or_floor_gives_the_same_transport(other, keys):
 
 
 def test_liggghts_q_errors_are_true_only_where_the_run_calls_its_window_short():
-    """The measured gap (docs/validation.md, "LAMMPS against LIGGGHTS, long runs"): LIGGGHTS' Q(t) correlates over
+    """The measured gap (docs/validation.md, "LAMMPS against LIGGGHTS, long runs"): Q(t) correlates over
     14-62 time units, so the runs whose tau_int comes out short pass the window rule and quote errors too small
     (error factor below the band), while the runs the rule calls too short quote true ones. From the committed runs;
     a more robust error estimate will move the first group into the band, and this test with it."""
