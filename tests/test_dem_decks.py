@@ -151,9 +151,11 @@ def test_a_prepared_bed_is_at_rest(engine, tmp_path):
 @pytest.mark.parametrize("kind", ["quasi2d", "3d"])
 @pytest.mark.engine("lammps")
 def test_the_decks_neighbour_bins_find_every_contact(kind, tmp_path):
-    """LAMMPS bins of the whole neighbour cutoff (decks.NEIGHBOR_BIN, a speed choice) find every contact the engine's
-    default bins (half the cutoff) find: on a settled bed, every grain's first-step force is the same to round-off
-    (a missed contact changes a force by the order of a grain's weight, ~0.5), and so with bins 1.5x and 2x wider."""
+    """LAMMPS bins of the whole neighbour cutoff find every contact the engine's default bins (half the cutoff, what
+    the decks use: decks.NEIGHBOR_BIN = 0) find: on a settled bed, every grain's first-step force is the same to
+    round-off (a missed contact changes a force by the order of a grain's weight, ~0.5), and so with bins 1.5x and 2x
+    wider. (Over a long run the wider bins moved the bed observables: docs/validation.md, "Neighbour bins and the
+    bed".)"""
     from aeolian.dem import probes
     from aeolian.dem.bed import prepare_bed
     from aeolian.engines import run_in_process
@@ -162,9 +164,9 @@ def test_the_decks_neighbour_bins_find_every_contact(kind, tmp_path):
     scene = resolve("smoke").with_overrides(dims)
     bed = str(prepare_bed(scene, "lammps", tmp_path) / "bed.data")
     cutoff = decks.neighbor_cutoff(scene)
-    assert re.search(rf"binsize {decks.NEIGHBOR_BIN * cutoff:.10g}$",
-                     decks.render_transport(scene, "lammps", bed_data="b"), re.M)
-    sizes = [0.0, decks.NEIGHBOR_BIN * cutoff, 1.5 * cutoff, 2.0 * cutoff]
+    line = next(x for x in decks.render_transport(scene, "lammps", bed_data="b").splitlines() if "neigh_modify" in x)
+    assert ("binsize" in line) == (decks.NEIGHBOR_BIN > 0)  # 0: the engine's default, no binsize given
+    sizes = [0.0, 1.0 * cutoff, 1.5 * cutoff, 2.0 * cutoff]
     default, *others = run_in_process("lammps", probes.forces_by_bins, scene, bed, sizes, timeout=600)
     assert np.abs(default).max() > 1.0  # contacts carry the bed's weight
     for size, f in zip(sizes[1:], others):
