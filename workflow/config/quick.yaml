@@ -32,8 +32,8 @@ dem:
     # s >= 1e5: hops beyond 6000 d (top 10000; a higher top lets grains rise into a faster wind, so the fastest
     # grains grow with it), grains ~250 sqrt(g d) (t_c = 0.01), the build-up from rest is slow (300 time units), and
     # few grains move, so a thinner bed (6 d) halves the cost; from tau = 0.03 grains reach ~350 sqrt(g d)
-    # (t_c = 0.007), at tau = 0.1 ~550 (t_c = 0.005). The tall box is affordable because the LAMMPS decks bin the
-    # neighbours by the whole cutoff (aeolian.decks.NEIGHBOR_BIN)
+    # (t_c = 0.007), at tau = 0.1 ~550 (t_c = 0.005). The tall box's empty neighbour bins are most of its cost
+    # (BENCHMARKS.md, "Neighbour bins")
     - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 10000.0, time.duration: 300.0, domain.bed_depth: 6.0,
                             contact.t_c: 0.01}}
     - {s_min: 1.0e+5, tau_min: 0.03, set: {contact.t_c: 0.007}}
