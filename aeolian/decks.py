@@ -37,12 +37,11 @@ BED_VERSION = 4  # part of the bed hash: beds of an earlier recipe (a regular gl
 # restart, skin 0.1 -> 0.5 d_max: LAMMPS 1000 grains 2.95e6 -> 7.2e6, 4000 grains 2.98e6 -> 5.59e6, LIGGGHTS 1000
 # grains 3.0e6 -> 4.9e6 (loaded machine; benchmarks/bench_dem.py prints the old-skin row next to the default).
 NEIGHBOR_SKIN = 0.5
-# LAMMPS neighbour-bin edge in units of the neighbour cutoff (d_max + skin); 0 = the engine's default (1/2), for
-# both engines. Bins of the whole cutoff (1.0) find every contact at a step (tests/test_dem_decks.py) and spare a
-# tall box most of its empty bins (s = 2e5 runs 1.4-1.8x cheaper, benchmarks/bench_bins.py), but over 600 time units
-# of the smoke scene they moved the bed: lambda +0.034 +- 0.007, z_bed +0.20 +- 0.09 d, phi(0) -15% (8 seeds against
-# the same seeds on the default bins, which LIGGGHTS agrees with; docs/validation.md, "Neighbour bins and the bed").
-# Not adopted until that is understood.
+# LAMMPS neighbour-bin edge in units of the neighbour cutoff (d_max + skin); 0 = the engine's default (1/2), as in
+# the LIGGGHTS decks. Bins of the whole cutoff (1.0) find every contact at a step (tests/test_dem_decks.py) and spare a
+# tall box most of its empty bins (BENCHMARKS.md, "Neighbour bins"), but over long runs they moved the smoke scene's
+# bed where the default bins and LIGGGHTS agree (docs/validation.md, "Neighbour bins and the bed"). Not adopted until
+# that is understood.
 NEIGHBOR_BIN = 0.0
 
 

@@ -92,7 +92,7 @@ rule dem_run:
 rule dem_plan:
     """What the config's DEM runs will cost, before any of them runs: one row per run (engine, grains, step,
     duration and the cap of its extension, ranks) with its CPU hours at the measured coupled cost per step,
-    a n + s (n grains; a and s of benchmarks/results/mpi_model.json, docs/mpi.md "A model of the scaling"), and its
+    a n + s (n grains; a and s of benchmarks/results/mpi_model.json, docs/mpi.md "Scaling"), and its
     wall hours on its ranks at perfect scaling. A lower bound where the box is tall (s >= 2e5: neighbour rebuilds
     over a top of 1e4-6e4 d) or the contacts are dumped; the log prints the totals."""
     output:

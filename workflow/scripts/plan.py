@@ -1,5 +1,5 @@
 """Rule dem_plan: the CPU and wall hours of every DEM run of a config, from its scene and the measured coupled cost
-per step, t = a n + s (benchmarks/results/mpi_model.json; docs/mpi.md, "A model of the scaling")."""
+per step, t = a n + s (benchmarks/results/mpi_model.json; docs/mpi.md, "Scaling")."""
 
 import json
 from pathlib import Path
