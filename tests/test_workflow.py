@@ -141,6 +141,34 @@ def test_plan_prices_every_run_without_running_one(tmp_path):
     assert "CPU hours" in (tmp_path / "results" / "logs" / "dem_plan.log").read_text()
 
 
+def test_longest_runs_and_their_beds_start_first(tmp_path):
+    """On a few cores the order of the ready jobs sets the wall time: the quick config's dem_run jobs carry their
+    planned CPU seconds as priority (the s = 2e5 band's, the longest, highest), and each bed the sum of its runs'."""
+    import re
+
+    proc = snakemake(tmp_path, "-n", "--configfile", str(CONFIGS / "quick.yaml"))
+    assert proc.returncode == 0, proc.stderr + proc.stdout
+    prio = {}
+    for block in re.split(r"\n(?=(?:local)?rule )", proc.stdout + proc.stderr):
+        rule = re.match(r"(?:local)?rule (\w+):", block)
+        wc, p = re.search(r"wildcards: \w+=(\S+)", block), re.search(r"priority: ([\d.eE+-]+)", block)
+        if rule and rule.group(1) in ("dem_run", "dem_bed") and wc:
+            prio[(rule.group(1), wc.group(1))] = float(p.group(1)) if p else 0.0
+    runs = {k[1]: v for k, v in prio.items() if k[0] == "dem_run"}
+    beds = {k[1]: v for k, v in prio.items() if k[0] == "dem_bed"}
+    assert len(runs) == len(pd.read_csv(CONFIGS / "sweeps" / "quick.tsv", sep="\t")) and len(beds) == BEDS["quick"]
+    proc = snakemake(tmp_path, "results/dem/plan.csv", "--cores", "1", "--configfile", str(CONFIGS / "quick.yaml"))
+    assert proc.returncode == 0, proc.stderr + proc.stdout
+    plan = pd.read_csv(tmp_path / "results" / "dem" / "plan.csv").set_index("run")
+    np.testing.assert_allclose([runs[r] for r in plan.index], plan["cpu_hours"] * 3600, rtol=1e-4)
+    longest = max(runs, key=runs.get)
+    assert longest.startswith("s~200000_") and min(runs.values()) > 0
+    # the beds' priorities add up to the runs' (every run waits on exactly one bed); the first bed is that of the
+    # longest run (at s = 2e5, tau = 0.1 launched and from rest share one)
+    assert sum(beds.values()) == pytest.approx(sum(runs.values()), rel=1e-6)
+    assert max(beds.values()) == pytest.approx(2 * runs[longest], rel=1e-6)
+
+
 def test_every_rule_declares_threads_memory_runtime():
     """So that a scheduler (workflow/profiles/slurm) can pack the jobs."""
     import re

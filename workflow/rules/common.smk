@@ -1,6 +1,7 @@
 # Configuration, validation and the DEM parameter space. Everything here runs when the workflow is parsed, so a bad
 # config or sweep table stops the workflow before any job starts, with a message naming the key.
 import hashlib
+import json
 import os
 import sys
 from pathlib import Path
@@ -208,6 +209,10 @@ def run_ranks(row, scene):
     return max(1, min(thumb["max"], math.ceil(scene.n_grains / thumb["grains_per_rank"])))
 
 
+# the measured coupled cost of one step, a n + s CPU seconds for n grains (benchmarks/results/mpi_model.json;
+# docs/mpi.md, "Scaling"): the dem_plan job's prices and the order in which ready runs start
+COST_MODEL = BASE / "benchmarks" / "results" / "mpi_model.json"
+_COST = json.loads(COST_MODEL.read_text())
 RUN_INFO = {}
 for _rid, _row in zip(RUN_IDS, SWEEP_TABLE.to_dict("records") if DEM else []):
     _sets, _scene = run_sets(_row)
@@ -216,6 +221,7 @@ for _rid, _row in zip(RUN_IDS, SWEEP_TABLE.to_dict("records") if DEM else []):
                       "ranks": run_ranks(_row, _scene), "n_grains": _scene.n_grains,
                       # what the run costs (the dem_plan job), from its step, duration and the cap of its extension
                       "dt": _scene.dt, "duration": _scene.time.duration, "duration_cap": _scene.duration_cap,
+                      "cpu_s_per_step": _COST["a_cpu_s_per_grain_step"] * _scene.n_grains + _COST["s_per_step"],
                       # digest of the whole resolved scene: a changed base scene reruns the run (params trigger)
                       "digest": hashlib.sha1(_scene.to_yaml().encode()).hexdigest()[:12]}
 BEDS = sorted({info["bed"] for info in RUN_INFO.values()})
@@ -224,9 +230,28 @@ BED_SCENE = {bed: next(rid for rid, info in RUN_INFO.items() if info["bed"] == b
 
 
 def plan_rows():
-    """Per run, what the dem_plan job prices: its engine, grains, step, duration, cap, ranks and whether it dumps."""
-    keys = ("engine", "n_grains", "dt", "duration", "duration_cap", "ranks")
+    """Per run, what the dem_plan job prices: its engine, grains, step, duration, cap, ranks, cost per step and
+    whether it dumps."""
+    keys = ("engine", "n_grains", "dt", "duration", "duration_cap", "ranks", "cpu_s_per_step")
     return [{"run": rid, "dumps": rid in CREEP_IDS, **{k: info[k] for k in keys}} for rid, info in RUN_INFO.items()]
+
+
+def predicted_cpu_seconds(run):
+    """A run's steps at the measured cost per step (a lower bound for tall boxes; the dem_plan rule)."""
+    info = RUN_INFO[run]
+    return info["duration"] / info["dt"] * info["cpu_s_per_step"]
+
+
+def dem_run_priority(wc):
+    """Snakemake starts the ready jobs of highest priority first: with a run's predicted CPU seconds, the longest
+    runs start first on a few cores and the short ones fill in after them, instead of a long run starting last and
+    setting the wall time alone."""
+    return predicted_cpu_seconds(wc.run)
+
+
+def dem_bed_priority(wc):
+    """A bed's priority: that of the runs waiting for it, so that the bed of the longest runs settles first."""
+    return sum(predicted_cpu_seconds(run) for run, info in RUN_INFO.items() if info["bed"] == wc.bed)
 
 
 def dem_run_ranks(run, threads):

@@ -33,6 +33,7 @@ rule dem_bed:
     params:
         engine=lambda wc: wc.bed.split("-")[0],
         root=lambda wc, output: str(Path(output[0]).parent.parent),
+    priority: dem_bed_priority
     conda:
         "../envs/aeolian.yaml"
     threads: res("dem_bed", "threads")
@@ -73,6 +74,7 @@ rule dem_run:
         # params of a one-rank run are those of before ranks existed: Snakemake reruns a job whose code or params
         # changed, and finished runs must not be redone
         omp=lambda wc, threads: dem_run_options(wc.run, threads),
+    priority: dem_run_priority
     conda:
         "../envs/aeolian.yaml"
     threads: lambda wc: RUN_INFO[wc.run]["ranks"] * res("dem_run", "threads")
@@ -100,7 +102,7 @@ rule dem_plan:
     log:
         f"{RESULTS}/logs/dem_plan.log",
     params:
-        cost=str(BASE / "benchmarks" / "results" / "mpi_model.json"),
+        cost=str(COST_MODEL),
         runs=plan_rows(),
     localrule: True
     conda:

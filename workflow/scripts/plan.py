@@ -7,13 +7,12 @@ from pathlib import Path
 import pandas as pd
 
 
-def plan(runs: list[dict], a: float, s: float) -> pd.DataFrame:
-    """One row per run: CPU hours for its duration and for the cap of its extension, wall hours on its ranks at
-    perfect scaling."""
+def plan(runs: list[dict]) -> pd.DataFrame:
+    """One row per run: CPU hours for its duration and for the cap of its extension at its cost per step (the
+    workflow's cost model, common.smk), wall hours on its ranks at perfect scaling."""
     table = pd.DataFrame(runs)
-    per_step = a * table["n_grains"] + s
     for suffix, t in (("", "duration"), ("_cap", "duration_cap")):
-        table[f"cpu_hours{suffix}"] = table[t] / table["dt"] * per_step / 3600.0
+        table[f"cpu_hours{suffix}"] = table[t] / table["dt"] * table["cpu_s_per_step"] / 3600.0
         table[f"wall_hours{suffix}"] = table[f"cpu_hours{suffix}"] / table["ranks"]
     return table
 
@@ -22,7 +21,7 @@ if __name__ == "__main__":
     sm = snakemake  # noqa: F821 (injected by Snakemake)
     model = json.loads(Path(sm.params.cost).read_text())
     a, s = model["a_cpu_s_per_grain_step"], model["s_per_step"]
-    table = plan(sm.params.runs, a, s)
+    table = plan(sm.params.runs)
     table.to_csv(sm.output[0], index=False, float_format="%.6g")
     longest = table.loc[table["wall_hours_cap"].idxmax()]
     Path(sm.log[0]).write_text(
