@@ -100,6 +100,37 @@ def by_status(rows: list[dict]) -> list[dict]:
     return out
 
 
+def q_autocorrelation(root: Path, seeds) -> dict:
+    """Q's autocorrelation time three ways, to tell a window too short for its own error from a wrong estimator:
+    the runs' own (median of ``tau_int``, each about its window's mean; aeolian.stats.mean_error), the ensemble's
+    (the autocovariance of every window about the ensemble's mean, pooled over seeds, summed to its first zero),
+    and the one the seed scatter implies (scatter^2 = var 2 tau / T). A window of a few tau loses the slow
+    fluctuations with its own mean, so the first is the shortest (tests/test_dem_runner.py, short windows)."""
+    windows = []
+    for seed in seeds:
+        q = json.loads((root / f"seed-{seed}" / "summary.json").read_text())["Q"]
+        series = np.genfromtxt(root / f"seed-{seed}" / "series.csv", delimiter=",", names=True)
+        keep = (series["t"] >= q["t_start"] - 1e-9) & (series["t"] <= q["t_end"] + 1e-9)
+        windows.append((series["Q"][keep], float(np.median(np.diff(series["t"][keep]))), q.get("tau_int")))
+    dt = windows[0][1]
+    mu = np.mean([x.mean() for x, _, _ in windows])
+    lags = min(x.size for x, _, _ in windows) // 2
+    cov, count = np.zeros(lags), np.zeros(lags)
+    for x, _, _ in windows:
+        d = x - mu
+        cov += [d[: d.size - k] @ d[k:] for k in range(lags)]
+        count += d.size - np.arange(lags)
+    r = cov / count / (cov[0] / count[0])
+    stop = int(np.argmax(r[1:] <= 0)) + 1 if (r[1:] <= 0).any() else lags
+    means = np.array([x.mean() for x, _, _ in windows])
+    span = float(np.mean([x.size * dt for x, _, _ in windows]))
+    var = float(np.mean([x.var() for x, _, _ in windows]))
+    own = [t for _, _, t in windows if t is not None and np.isfinite(t)]
+    return {"runs": len(windows), "window_mean": span, "tau_int_runs_median": float(np.median(own)),
+            "tau_int_pooled": dt * (0.5 + float(r[1:stop].sum())),
+            "tau_from_scatter": float(means.std(ddof=1) ** 2 * span / (2 * var))}
+
+
 def compare(a: dict, b: dict) -> list[dict]:
     """Per observable, the mean of each ensemble with its standard error (seed scatter / sqrt(runs)), B - A and
     that difference in combined standard errors; paired by seed where both hold it (same bed and launch), the mean
@@ -186,10 +217,12 @@ def main(argv=None) -> int:
         runs = {"runs_commit": code, "runs_command": command, "runs_wall_seconds": wall}
     meta = {"analysis_commit": code, "command": command, "wall_seconds": wall, **runs, "engine": args.engine,
             "ranks": args.ranks, "machine": platform.node(), "cores": os.cpu_count(), "load_start": load0, "load_end": os.getloadavg()[0],
-            "runs": rows, "table": tab, "Q_by_status": by_status(rows)}
+            "runs": rows, "table": tab, "Q_by_status": by_status(rows),
+            "Q_autocorrelation": q_autocorrelation(root, SEEDS[:args.seeds])}
     path.write_text(json.dumps(meta, indent=1))
     print_table(tab)
     print_table([{**r, "observable": f"Q, status {r['Q_status']}"} for r in meta["Q_by_status"]])
+    print("Q's autocorrelation time:", ", ".join(f"{k} {v:.4g}" for k, v in meta["Q_autocorrelation"].items()))
     return 0
 
 

@@ -26,6 +26,26 @@ def test_mean_error_of_ar1_series(a):
     assert abs(mean) < 4 * err_exact
 
 
+@pytest.mark.parametrize("span, band", [(10, (0.65, 0.9)), (40, (0.85, 1.15))])
+def test_mean_error_of_short_windows_is_low_by_the_known_bias(span, band):
+    """The error quoted from a window of `span` autocorrelation times against the exact scatter of such windows'
+    means (AR(1), 400 windows). The window's own mean takes the slowest fluctuations with it: its autocorrelation
+    is lowered by about a = 2 tau / T, which crosses zero early (at tau ln(1/a)), so the sum stops short. For an
+    exponential autocorrelation that predicts quoted / true = 0.73 at T = 10 tau and 0.91 at 40 tau; the noisy
+    tail it still sums brings both up a little. This is why runs whose windows hold ~10 true autocorrelation times
+    quote errors 0.6-0.8 of their seed scatter (docs/validation.md, "Are the errors true?")."""
+    rng = np.random.default_rng(3)
+    dt, tau = 0.5, 25.0
+    a = np.exp(-dt / tau)  # tau_int = dt (1 + a) / (2 (1 - a)) = 24.99
+    n = int(span * tau / dt)
+    x = lfilter([1.0], [1.0, -a], rng.normal(size=(400, n + 2000)) * np.sqrt(1 - a**2), axis=1)[:, 2000:]
+    T = n * dt
+    exact = np.sqrt(2 * tau / T * (1 - tau / T * (1 - np.exp(-T / tau))))  # std of a window mean, unit variance
+    quoted = np.sqrt(np.mean([mean_error(w, dt)[1] ** 2 for w in x]))
+    assert x.mean(axis=1).std() == pytest.approx(exact, rel=0.12)  # the exact scatter, as a check of the series
+    assert band[0] < quoted / exact < band[1]
+
+
 def test_mean_error_degenerate_inputs():
     assert np.isnan(mean_error(np.array([1.0, 2.0]), 0.5)[1])
     assert mean_error(np.full(10, 3.0), 0.5)[:2] == (3.0, 0.0)
