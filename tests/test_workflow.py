@@ -142,8 +142,9 @@ def test_plan_prices_every_run_without_running_one(tmp_path):
 
 
 def test_longest_runs_and_their_beds_start_first(tmp_path):
-    """On a few cores the order of the ready jobs sets the wall time: the quick config's dem_run jobs carry their
-    planned CPU seconds as priority (the s = 2e5 band's, the longest, highest), and each bed the sum of its runs'."""
+    """On a few cores the order of the ready jobs sets the wall time: the quick config's dem_scene and dem_run jobs
+    carry the run's planned CPU seconds as priority (the s = 2e5 band's, the longest, highest), and each bed the sum
+    of its runs'."""
     import re
 
     proc = snakemake(tmp_path, "-n", "--configfile", str(CONFIGS / "quick.yaml"))
@@ -152,10 +153,11 @@ def test_longest_runs_and_their_beds_start_first(tmp_path):
     for block in re.split(r"\n(?=(?:local)?rule )", proc.stdout + proc.stderr):
         rule = re.match(r"(?:local)?rule (\w+):", block)
         wc, p = re.search(r"wildcards: \w+=(\S+)", block), re.search(r"priority: ([\d.eE+-]+)", block)
-        if rule and rule.group(1) in ("dem_run", "dem_bed") and wc:
+        if rule and rule.group(1) in ("dem_scene", "dem_run", "dem_bed") and wc:
             prio[(rule.group(1), wc.group(1))] = float(p.group(1)) if p else 0.0
     runs = {k[1]: v for k, v in prio.items() if k[0] == "dem_run"}
     beds = {k[1]: v for k, v in prio.items() if k[0] == "dem_bed"}
+    assert {k[1]: v for k, v in prio.items() if k[0] == "dem_scene"} == runs  # a run's scene is made when it can run
     assert len(runs) == len(pd.read_csv(CONFIGS / "sweeps" / "quick.tsv", sep="\t")) and len(beds) == BEDS["quick"]
     proc = snakemake(tmp_path, "results/dem/plan.csv", "--cores", "1", "--configfile", str(CONFIGS / "quick.yaml"))
     assert proc.returncode == 0, proc.stderr + proc.stdout

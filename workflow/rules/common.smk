@@ -243,9 +243,9 @@ def predicted_cpu_seconds(run):
 
 
 def dem_run_priority(wc):
-    """Snakemake starts the ready jobs of highest priority first: with a run's predicted CPU seconds, the longest
-    runs start first on a few cores and the short ones fill in after them, instead of a long run starting last and
-    setting the wall time alone."""
+    """Snakemake starts the ready jobs of highest priority first: with a run's predicted CPU seconds on its scene
+    and run jobs, the longest runs start first on a few cores and the short ones fill in after them, instead of a
+    long run starting last and setting the wall time alone (a priority does not rerun a finished job)."""
     return predicted_cpu_seconds(wc.run)
 
 

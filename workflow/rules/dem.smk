@@ -12,6 +12,7 @@ rule dem_scene:
         base=DEMCFG["scene"],
         sets=lambda wc: RUN_INFO[wc.run]["sets"],
         digest=lambda wc: RUN_INFO[wc.run]["digest"],
+    priority: dem_run_priority
     conda:
         "../envs/aeolian.yaml"
     threads: 1
