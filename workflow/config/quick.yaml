@@ -30,11 +30,12 @@ dem:
     # (docs/validation.md, "V at s = 200 and 2e4")
     - {s_min: 1.0e+4, set: {initial.launch_speed: 15.0, time.duration: 150.0, wind.top: 2000.0, contact.t_c: 0.02}}
     # s >= 1e5: hops beyond 6000 d (top 10000; a higher top lets grains rise into a faster wind, so the fastest
-    # grains grow with it), grains ~250 sqrt(g d) (t_c = 0.01), the build-up from rest is slow (300 time units), and
-    # few grains move, so a thinner bed (6 d) halves the cost; from tau = 0.03 grains reach ~350 sqrt(g d)
-    # (t_c = 0.007), at tau = 0.1 ~550 (t_c = 0.005). The tall box's empty neighbour bins are most of its cost
-    # (BENCHMARKS.md, "Neighbour bins")
-    - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 10000.0, time.duration: 300.0, domain.bed_depth: 6.0,
+    # grains grow with it), grains ~250 sqrt(g d) (t_c = 0.01), few grains move, so a thinner bed (6 d) halves the
+    # cost; from tau = 0.03 grains reach ~350 sqrt(g d) (t_c = 0.007), at tau = 0.1 ~550 (t_c = 0.005). The tall
+    # box's empty neighbour bins are most of its cost (BENCHMARKS.md, "Neighbour bins"): these four runs are 3/4 of
+    # make run's CPU time, so they run 200 time units. Q(t) still rises at 300 (no run is steady), and the run from
+    # rest reaches the launched run's Q by t = 100-150 (docs/validation.md, "The quick config")
+    - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 10000.0, time.duration: 200.0, domain.bed_depth: 6.0,
                             contact.t_c: 0.01}}
     - {s_min: 1.0e+5, tau_min: 0.03, set: {contact.t_c: 0.007}}
     - {s_min: 1.0e+5, tau_min: 0.08, set: {contact.t_c: 0.005}}
