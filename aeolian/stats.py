@@ -43,10 +43,17 @@ def mean_error(x: np.ndarray, dt: float) -> tuple[float, float, float]:
     var = float(d @ d) / n
     spec = np.fft.rfft(d, 2 * n)  # autocorrelation by FFT (zero-padded: no wrap-around), O(n log n)
     acf = np.fft.irfft(spec * np.conj(spec), 2 * n)[:n] / (var * np.arange(n, 0, -1))
-    neg = np.nonzero(acf[1:] <= 0)[0]
-    stop = neg[0] + 1 if neg.size else n
-    tau = dt * (0.5 + float(acf[1:stop].sum()))
+    tau = integrated_time(acf, dt)
     return float(x.mean()), float(np.sqrt(var * 2.0 * tau / (n * dt))), tau
+
+
+def integrated_time(acf: np.ndarray, dt: float) -> float:
+    """Integrated autocorrelation time ``dt (1/2 + sum of acf[1:] up to its first zero)`` of a normalised
+    autocorrelation ``acf`` (acf[0] = 1) at lags 0, dt, 2 dt, ...; the whole sum when it never reaches zero."""
+    acf = np.asarray(acf, float)
+    neg = np.nonzero(acf[1:] <= 0)[0]
+    stop = neg[0] + 1 if neg.size else acf.size
+    return dt * (0.5 + float(acf[1:stop].sum()))
 
 
 def mser_start(x: np.ndarray, batch: int = 5) -> int:

@@ -36,6 +36,7 @@ import numpy as np
 
 from aeolian.dem.runner import run
 from aeolian.scene import resolve
+from aeolian.stats import integrated_time
 from analysis.run import summarize_run
 
 SEEDS = (10007, 10009, 10037, 10039, 10061, 10067, 10069, 10079, 10091, 10093, 10099, 10103, 10111, 10133, 10139,
@@ -121,13 +122,12 @@ def q_autocorrelation(root: Path, seeds) -> dict:
         cov += [d[: d.size - k] @ d[k:] for k in range(lags)]
         count += d.size - np.arange(lags)
     r = cov / count / (cov[0] / count[0])
-    stop = int(np.argmax(r[1:] <= 0)) + 1 if (r[1:] <= 0).any() else lags
     means = np.array([x.mean() for x, _, _ in windows])
     span = float(np.mean([x.size * dt for x, _, _ in windows]))
     var = float(np.mean([x.var() for x, _, _ in windows]))
     own = [t for _, _, t in windows if t is not None and np.isfinite(t)]
     return {"runs": len(windows), "window_mean": span, "tau_int_runs_median": float(np.median(own)),
-            "tau_int_pooled": dt * (0.5 + float(r[1:stop].sum())),
+            "tau_int_pooled": integrated_time(r, dt),
             "tau_from_scatter": float(means.std(ddof=1) ** 2 * span / (2 * var))}
 
 

@@ -33,7 +33,7 @@ def test_mean_error_of_short_windows_is_low_by_the_known_bias(span, band):
     is lowered by about a = 2 tau / T, which crosses zero early (at tau ln(1/a)), so the sum stops short. For an
     exponential autocorrelation that predicts quoted / true = 0.73 at T = 10 tau and 0.91 at 40 tau; the noisy
     tail it still sums brings both up a little. This is why runs whose windows hold ~10 true autocorrelation times
-    quote errors 0.6-0.8 of their seed scatter (docs/validation.md, "Are the errors true?")."""
+    quote errors below their seed scatter (docs/validation.md, "LAMMPS against LIGGGHTS, long runs")."""
     rng = np.random.default_rng(3)
     dt, tau = 0.5, 25.0
     a = np.exp(-dt / tau)  # tau_int = dt (1 + a) / (2 (1 - a)) = 24.99

@@ -32,9 +32,9 @@ dem:
     # s >= 1e5: hops beyond 6000 d (top 10000; a higher top lets grains rise into a faster wind, so the fastest
     # grains grow with it), grains ~250 sqrt(g d) (t_c = 0.01), few grains move, so a thinner bed (6 d) halves the
     # cost; from tau = 0.03 grains reach ~350 sqrt(g d) (t_c = 0.007), at tau = 0.1 ~550 (t_c = 0.005). The tall
-    # box's empty neighbour bins are most of its cost (BENCHMARKS.md, "Neighbour bins"): these four runs are 3/4 of
-    # make run's CPU time, so they run 200 time units. Q(t) still rises at 300 (no run is steady), and the run from
-    # rest reaches the launched run's Q by t = 100-150 (docs/validation.md, "The quick config")
+    # box's empty neighbour bins are most of its cost (BENCHMARKS.md, "Neighbour bins"): these four runs are most of
+    # make run's CPU time, so they run 200 time units, over which the run from rest builds up to the launched run's
+    # Q; neither is steady at 200 or 300 (docs/validation.md, "The quick config")
     - {s_min: 1.0e+5, set: {initial.launch_speed: 25.0, wind.top: 10000.0, time.duration: 200.0, domain.bed_depth: 6.0,
                             contact.t_c: 0.01}}
     - {s_min: 1.0e+5, tau_min: 0.03, set: {contact.t_c: 0.007}}
