@@ -28,12 +28,12 @@ STEP_ERROR_TOLERANCE = 0.05
 DEFAULT_STEPS_PER_CONTACT = 20
 
 PRESETS: dict[str, list[str]] = {
-    # soft contacts, for scoping Q only: its splash error is in docs/presets.md
-    "fast": ["contact.t_c=0.05", "time.dt=auto", "coupling.every=10", "coupling.wind_every=100",
-             "coupling.window=1.5", "wind.dz=0.5"],
-    # stiffer contacts and a finer step than the default (docs/presets.md: what it buys and what it does not)
-    "accurate": ["contact.t_c=0.02", f"time.dt={0.02 / 30!r}", "coupling.every=10", "coupling.wind_every=50",
-                 "coupling.window=1.5", "wind.dz=0.25"],
+    # the default contacts (t_c = 0.03) at half the steps per contact: the splash error of the step alone stays within
+    # STEP_ERROR_TOLERANCE (benchmarks/results/accuracy.md), the averaged restitution does not (the validator warns);
+    # its error in Q and the bed of long runs, and its cost: docs/presets.md
+    "fast": ["contact.t_c=0.03", f"time.dt={0.03 / 10!r}"],
+    # stiff contacts (the splash study's stiffest t_c) at the recommended step: the reference of the preset study
+    "accurate": ["contact.t_c=0.01", "time.dt=auto"],
 }
 
 

@@ -3,18 +3,13 @@
 Each ensemble is the smoke scene (s = 2000, tau = 0.05, Delta_x = 100, ~1,040 grains, LAMMPS, Hooke) run for 600
 time units on its seeds (the first of calibrate_errors.SEEDS; each seed its own bed and launch), each run analysed
 as the workflow does (benchmarks/calibrate_errors.py: the run record's steady window and Q, the block bootstrap of
-z_bed, phi(0), tau_g(0) and lambda). The ensembles:
+z_bed, phi(0), tau_g(0) and lambda). The ensembles (ENSEMBLES):
 
-  reference  fine numerics (REFERENCE): t_c = 0.02, dt = t_c/30, drag every step, wind every 50 steps,
-             wind.dz = 0.25; not the splash study's stiff reference (t_c = 0.01 at t_c/80), which would cost ~12x
-             the default per run. `accurate` differs from it only in the drag interval (every 10 steps), on the
-             same beds: their difference is the coupling interval's effect
-  default    the smoke scene as shipped (t_c = 0.03, dt = t_c/20, drag every 10 steps, wind every 100)
-  fast, accurate   aeolian.presets
-  default_drag_every_step   the default with the drag every step (coupling.every = 1), on the default's beds
+  accurate   the reference: stiff contacts (t_c = 0.01, the splash study's stiffest) at dt = t_c/20, whose step
+             error on every splash measure against t_c/80 is within the splash tolerance (accuracy.md)
+  default    the smoke scene as shipped (t_c = 0.03, dt = t_c/20)
+  fast       the default contacts at dt = t_c/10 (aeolian.presets)
 
-Pairs on the same beds (PAIRS: accurate and the reference, the default with and without the drag every step)
-also get the mean paired difference per observable, which the beds' own scatter does not blur.
 Per ensemble and observable: the mean with its standard error (seed scatter / sqrt(seeds)) and the difference to
 the reference's mean with the combined standard error, relative to the reference (z_bed: in d). Verdict on Q
 against TOL_Q: `yes` if |difference| + 2 s.e. <= TOL_Q, `no` if |difference| - 2 s.e. > TOL_Q, else `undecided`.
@@ -40,17 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from bench_accuracy import verdict
-from calibrate_errors import OBSERVABLES, SEEDS, compare, one
+from calibrate_errors import OBSERVABLES, SEEDS, one
 from record import Record, add_out_option  # benchmarks/record.py: this script's folder is on sys.path
 
-T_C_REF = 0.02
-REFERENCE = [f"contact.t_c={T_C_REF}", f"time.dt={T_C_REF / 30.0!r}", "coupling.every=1", "coupling.wind_every=50",
-             "coupling.window=1.5", "wind.dz=0.25"]
 TOL_Q = 0.10  # issue target: a preset's Q within 10% of the fine reference
-# accurate differs from the reference, and default_drag_every_step from the default, in the drag interval alone
-ENSEMBLES = {"reference": REFERENCE, "default": [], "fast": ["preset=fast"], "accurate": ["preset=accurate"],
-             "default_drag_every_step": ["coupling.every=1"]}
-PAIRS = {"accurate": "reference", "default_drag_every_step": "default"}  # same beds: paired by seed
+ENSEMBLES = {"accurate": ["preset=accurate"], "default": [], "fast": ["preset=fast"]}
+REFERENCE = "accurate"
 ABSOLUTE = {"z_bed"}  # differences in d; the others relative to the reference's mean
 
 
@@ -89,12 +79,12 @@ def main() -> None:
     ap.add_argument("--runs-note", default="", help="where and at which commits the runs were made, if not here")
     add_out_option(ap)
     args = ap.parse_args()
-    names = ["reference"] + [n for n in ENSEMBLES if n != "reference" and (not args.only or n in args.only)]
+    names = [REFERENCE] + [n for n in ENSEMBLES if n != REFERENCE and (not args.only or n in args.only)]
     rec = Record("bench_presets", args.out)
     runs = {n: ensemble(Path(args.runs) / n, seeds(Path(args.runs) / n, args.seeds), ENSEMBLES[n], args.jobs)
             for n in names}
 
-    ref = {k: mean_se(r[k] for r in runs["reference"]) for k in OBSERVABLES}
+    ref = {k: mean_se(r[k] for r in runs[REFERENCE]) for k in OBSERVABLES}
     cost_default = mean_se(r["cpu_per_t"] for r in runs["default"])[0] if "default" in runs else float("nan")
     cols = [("numerics", ""), ("seeds", "d")]
     for k in OBSERVABLES:
@@ -108,7 +98,7 @@ def main() -> None:
         for k in OBSERVABLES:
             m, se = mean_se(r[k] for r in runs[n])
             cells.append(f"{m:.4g} ± {se:.2g}")
-            if n == "reference":
+            if n == REFERENCE:
                 cells.append("")
                 continue
             d, e = m - ref[k][0], float(np.hypot(se, ref[k][1]))
@@ -121,21 +111,7 @@ def main() -> None:
         table.add(*cells, q, cost, cost / cost_default)
         values[n] = {"diff": diffs, "Q_within": q, "cpu_per_t": cost, "cost_over_default": cost / cost_default,
                      "seeds": len(runs[n])}
-    paired = rec.table("paired", "The drag interval on the same beds: mean paired difference (first - second) ± its "
-                       "standard error over the seeds both hold (relative, z_bed in d)",
-                       [("pair", ""), ("seeds", "d")] + [(k, "") for k in OBSERVABLES])
-    for a, b in PAIRS.items():
-        if a not in runs or b not in runs:
-            continue
-        rows = compare({"runs": runs[b]}, {"runs": runs[a]})  # its B - A is a - b, paired by seed
-        cells = []
-        for r in rows:
-            absolute = r["observable"] in ABSOLUTE
-            scale = 1.0 if absolute else r["paired_A"]
-            m, e = r["paired_mean"] / scale, r["paired_err"] / scale
-            cells.append(f"{m:+.3f} ± {e:.3f}" if absolute else f"{m:+.1%} ± {e:.1%}")
-        paired.add(f"{a} - {b}", rows[0]["paired"], *cells)
-    rec.values(ensembles=values, tol_q=TOL_Q, duration=600.0, runs=runs, runs_note=args.runs_note)
+    rec.values(ensembles=values, reference=REFERENCE, tol_q=TOL_Q, duration=600.0, runs=runs, runs_note=args.runs_note)
     rec.save()
 
 

@@ -40,7 +40,7 @@ def test_preset_in_a_file_wins_over_the_file_and_round_trips(tmp_path, name):
 
 
 def test_assignments_after_a_preset_win_and_before_it_lose():
-    key, value = PRESETS["fast"][0].split("=", 1)
+    key, value = PRESETS["fast"][-1].split("=", 1)
     other = "0.0123" if key != "time.dt" else "0.000123"
     after = resolve("smoke").with_overrides(["preset=fast", f"{key}={other}"])
     before = resolve("smoke").with_overrides([f"{key}={other}", "preset=fast"])
