@@ -25,11 +25,12 @@ writes the tables); the summary goes to OUT/accuracy.json and the generated repo
 
     PYTHONPATH=. nice -n 10 .venv/bin/python benchmarks/bench_accuracy.py [--out benchmarks/results]
         [--engines lammps,liggghts] [--laws hooke,hertz] [--impacts 24] [--splash-t-c 0.01,0.02,0.03,0.05]
-        [--parts collisions,splash,cost] [--tabulate]
+        [--parts collisions,splash,cost] [--tabulate] [--presets]
 
 The committed table was made with the default run plus `--parts splash --laws hooke --engines lammps --impacts 72`
 (its extra sections) and `--parts cost --cost-repeat 3`; --tabulate after them with the default --impacts 24 writes
-every section.
+every section. After a change of aeolian.presets, `--presets --impacts 72` measures only the batches the presets' rows
+need (on the cached bed and points) and rewrites that section in place.
 """
 
 from __future__ import annotations
@@ -117,7 +118,8 @@ def splash_bed(raw: Path) -> list:
     return bed
 
 
-def run_splash(raw: Path, engines, laws, impacts: int, t_cs=T_CS) -> None:
+def run_splash(raw: Path, engines, laws, impacts: int, t_cs=T_CS, batches=None) -> None:
+    """Each (engine, law, t_c, dt/t_c) batch of impacts not cached yet; `batches`: only these (t_c, dt/t_c)."""
     bed = splash_bed(raw)
     points = A.impact_points(impacts, SPLASH_LX).tolist()
     base = resolve("smoke").with_overrides({"domain.Lx": SPLASH_LX})
@@ -127,7 +129,7 @@ def run_splash(raw: Path, engines, laws, impacts: int, t_cs=T_CS) -> None:
                 scene = A.numerics(base, law, t_c).to_dict()
                 for frac in (REF_FRAC, *FRACTIONS):
                     f = raw / f"splash-{_key(engine, law, t_c, frac)}-n{impacts}.json"
-                    if f.exists():
+                    if f.exists() or (batches is not None and (t_c, frac) not in batches):
                         continue
                     t0 = time.perf_counter()
                     try:
@@ -363,6 +365,30 @@ def preset_numerics() -> dict[str, tuple[float, str]]:
         dt = keys.get("time.dt", "auto")
         out[name] = (t_c, frac_label(1 / DEFAULT_STEPS_PER_CONTACT if dt == "auto" else float(dt) / t_c))
     return out
+
+
+def preset_batches() -> set[tuple[float, float]]:
+    """The splash batches (t_c, dt/t_c) the presets' rows need: each preset's own numerics, its t_c at the fine
+    step, and the stiff fine reference."""
+    out = {(STIFF, REF_FRAC)}
+    for t_c, frac in preset_numerics().values():
+        out |= {(t_c, next(f for f in FRACTIONS if frac_label(f) == frac)), (t_c, REF_FRAC)}
+    return out
+
+
+def rewrite_preset_section(out: Path, raw: Path, impacts: int, note: str) -> None:
+    """Replace the presets' section of OUT/accuracy.md by rows measured now (the other sections stay as written)."""
+    md = out / "accuracy.md"
+    text = md.read_text()
+    head, end = "\n## The presets: splash error and cost", "\nThe bed as `aeolian dem bed`"
+    if head not in text or end not in text:
+        raise SystemExit(f"{md}: no presets' section to replace; run the whole study (without --presets) first")
+    rows = preset_rows(raw, splash_table(raw, impacts), impacts)
+    if not rows:
+        raise SystemExit(f"{raw}: no LAMMPS Hooke splash batches of {impacts} impacts; nothing to tabulate")
+    i, j = text.index(head), text.index(end)
+    md.write_text(text[:i] + "\n".join(rows + ["", note]) + "\n" + text[j:])
+    print(f"rewrote the presets' section of {md}")
 
 
 def preset_rows(raw: Path, sp: pd.DataFrame, impacts: int) -> list[str]:
@@ -625,12 +651,24 @@ def main() -> None:
     ap.add_argument("--splash-t-c", default=",".join(f"{t:g}" for t in T_CS), help="t_c values of the splash runs")
     ap.add_argument("--cost-repeat", type=int, default=1, help="runs per cost point (the table: their median)")
     ap.add_argument("--tabulate", action="store_true", help="only write the tables from the cached results")
+    ap.add_argument("--presets", action="store_true",
+                    help="only the presets' splash rows (LAMMPS, Hooke, --impacts points), measured and written in place "
+                         "into OUT/accuracy.md's presets' section; after a change of aeolian.presets")
     args = ap.parse_args()
     out = Path(args.out)
     raw = out / "accuracy"
     raw.mkdir(parents=True, exist_ok=True)
     engines, laws, parts = args.engines.split(","), args.laws.split(","), args.parts.split(",")
     t0 = time.perf_counter()
+    if args.presets:
+        run_splash(raw, ["lammps"], ["hooke"], args.impacts, sorted({t for t, _ in preset_batches()}),
+                   batches=preset_batches())
+        rewrite_preset_section(out, raw, args.impacts, (
+            f"These rows: commit {commit()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, machine "
+            f"{platform.node()}, `PYTHONPATH=. nice -n 10 .venv/bin/python benchmarks/bench_accuracy.py --presets "
+            f"--impacts {args.impacts}`, {time.perf_counter() - t0:.0f} s; the bed and impact points are the "
+            "study's (below)."))
+        return
     if not args.tabulate:
         if "collisions" in parts:
             run_collisions(raw, engines, laws)

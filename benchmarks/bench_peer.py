@@ -12,7 +12,7 @@ that must resolve contacts buys per second. Yade's t_c is that of its own contac
 from an interaction's k_n, c_n, m* = m/2); its step is what its time stepper chose. Yade runs its example unchanged
 but for two switches set at load time (no data files, no plot window), past its gravity deposition and as long again
 with the fluid on, then --steps steps are timed. aeolian: a coupled run of --time time units per numerics (the
-default, the `fast` preset, the default at dt = t_c/10), both engines. Skips (exit 0, one line) when `yade` is not installed; its Debian
+default and the `fast` preset), both engines. Skips (exit 0, one line) when `yade` is not installed; its Debian
 package is `yade`. Writes OUT/peer.json and OUT/peer.md with the commit, machine and load.
 """
 
@@ -35,9 +35,9 @@ from record import commit, results_dir  # benchmarks/record.py: this script's fo
 EXAMPLE = Path("/usr/share/doc/yade/examples/FluidCouplingVANS1D/twoWayCoupling/"
                "sedimentTransportExample_1DRANSCoupling.py")
 SCENE = {"domain.kind": "3d", "domain.Lx": 10.0, "domain.Ly": 10.0, "domain.bed_depth": 10.0}
-# the default numerics, the `fast` preset (softer contacts, the same steps per contact), and the default contacts at
-# half the steps per contact (dt = t_c/10, which the validator accepts with its warning; its error: docs/presets.md)
-NUMERICS = {"default": [], "fast": ["preset=fast"], "dt = t_c/10": ["time.dt=t_c/10"]}
+# the default numerics and the `fast` preset: the default contacts at half the steps per contact (dt = t_c/10, which
+# the validator accepts with its warning; its error: docs/presets.md)
+NUMERICS = {"default": [], "fast": ["preset=fast"]}
 
 # Run inside `yade -j1 -n -x`: the example, then a timed window of STEPS steps after its deposition.
 YADE_DRIVER = r'''
@@ -81,10 +81,10 @@ def run_aeolian(engine: str, numerics: str, duration: float, root: Path) -> dict
     from aeolian.scene import resolve
 
     base = resolve("smoke").with_overrides([f"{k}={v}" for k, v in SCENE.items()])
-    sets = [f"time.dt={base.contact.t_c / 10!r}" if a == "time.dt=t_c/10" else a for a in NUMERICS[numerics]]
-    scene = base.with_overrides([*sets, f"time.duration={duration}", f"outputs.restart_every={10 * duration}"])
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # dt = t_c/10 is above the step the validator recommends, on purpose
+        warnings.simplefilter("ignore")  # fast's dt = t_c/10 is above the step the validator recommends, on purpose
+        scene = base.with_overrides([*NUMERICS[numerics], f"time.duration={duration}",
+                                     f"outputs.restart_every={10 * duration}"])
         s = run(scene, engine, root / f"{engine}-{numerics.replace(' ', '')}", beds=root / "beds", progress=False)
     cpu, dt = s["loop_cpu_seconds_last_start"], scene.dt
     return {"steps": s["steps"], "sim_time": s["steps"] * dt, "wall": s["wall_seconds_last_start"], "cpu": cpu,
