@@ -19,7 +19,7 @@ the default; runs that shared the machine two at a time.
 Finished runs are analysed, not run again (their directories: RUNS/<ensemble>/seed-<seed>), so a second call
 only adds missing seeds or ensembles; an ensemble takes the first --seeds seeds and any later seed already finished.
 
-    nice -n 10 .venv/bin/python benchmarks/bench_presets.py [--runs DIR] [--seeds 8] [--jobs 2] [--only NAME ...]
+    nice -n 10 .venv/bin/python benchmarks/bench_presets.py [--runs DIR] [--seeds 12] [--jobs 2] [--only NAME ...]
         [--out benchmarks/results]
 
 Writes OUT/bench_presets.json (benchmarks/record.py).
@@ -72,7 +72,7 @@ def mean_se(values) -> tuple[float, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", default="results/validation/presets", help="run directories, one folder per ensemble")
-    ap.add_argument("--seeds", type=int, default=8,
+    ap.add_argument("--seeds", type=int, default=12,
                     help="seeds per ensemble (the first of calibrate_errors.SEEDS; later ones already run are added)")
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (one engine process on one core each)")
     ap.add_argument("--only", nargs="+", choices=list(ENSEMBLES), help="these ensembles (the reference always)")
