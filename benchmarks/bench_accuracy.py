@@ -661,13 +661,14 @@ def main() -> None:
     engines, laws, parts = args.engines.split(","), args.laws.split(","), args.parts.split(",")
     t0 = time.perf_counter()
     if args.presets:
-        run_splash(raw, ["lammps"], ["hooke"], args.impacts, sorted({t for t, _ in preset_batches()}),
-                   batches=preset_batches())
+        batches = preset_batches()
+        run_splash(raw, ["lammps"], ["hooke"], args.impacts, sorted({t for t, _ in batches}), batches=batches)
+        top = np.sort([b[4] for b in splash_bed(raw)])[-20:].mean()
         rewrite_preset_section(out, raw, args.impacts, (
             f"These rows: commit {commit()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, machine "
             f"{platform.node()}, `PYTHONPATH=. nice -n 10 .venv/bin/python benchmarks/bench_accuracy.py --presets "
-            f"--impacts {args.impacts}`, {time.perf_counter() - t0:.0f} s; the bed and impact points are the "
-            "study's (below)."))
+            f"--impacts {args.impacts}`, {time.perf_counter() - t0:.0f} s; on the cached bed, the mean of its 20 "
+            f"highest centres {top:.3f} d (the study's bed: below)."))
         return
     if not args.tabulate:
         if "collisions" in parts:

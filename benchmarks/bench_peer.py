@@ -85,7 +85,7 @@ def run_aeolian(engine: str, numerics: str, duration: float, root: Path) -> dict
         warnings.simplefilter("ignore")  # fast's dt = t_c/10 is above the step the validator recommends, on purpose
         scene = base.with_overrides([*NUMERICS[numerics], f"time.duration={duration}",
                                      f"outputs.restart_every={10 * duration}"])
-        s = run(scene, engine, root / f"{engine}-{numerics.replace(' ', '')}", beds=root / "beds", progress=False)
+        s = run(scene, engine, root / f"{engine}-{numerics}", beds=root / "beds", progress=False)
     cpu, dt = s["loop_cpu_seconds_last_start"], scene.dt
     return {"steps": s["steps"], "sim_time": s["steps"] * dt, "wall": s["wall_seconds_last_start"], "cpu": cpu,
             "dt": dt, "t_c": scene.contact.t_c, "grains": s["n_grains"], "threads": 1}
